@@ -1,0 +1,39 @@
+//! [`SimGroundTruth`]: the simulator's true state, for evaluation only (never a controller input).
+
+use crate::message::Header;
+use iceoryx2::prelude::ZeroCopySend;
+
+wire_struct! {
+    /// True drone and payload state and the true latent label, published by the simulator.
+    #[type_name("latent_flight::SimGroundTruth::v1")]
+    pub message struct SimGroundTruth {
+        /// Common header.
+        pub header: Header [""],
+        /// Drone position in the world frame (x right, y away from the camera, z up).
+        pub drone_pos_m: [f32; 3] ["m"],
+        /// Drone velocity.
+        pub drone_vel_mps: [f32; 3] ["m/s"],
+        /// Payload position.
+        pub payload_pos_m: [f32; 3] ["m"],
+        /// Payload velocity.
+        pub payload_vel_mps: [f32; 3] ["m/s"],
+        /// String length (0 with no payload attached).
+        pub string_length_m: f32 ["m"],
+        /// Payload mass.
+        pub payload_mass_kg: f32 ["kg"],
+        /// True latent value per dimension (the label the model was trained with).
+        pub latent: [f32; 4] [""],
+        /// Noise-free projected payload u.
+        pub payload_u_px: f32 ["px"],
+        /// Noise-free projected payload v.
+        pub payload_v_px: f32 ["px"],
+        /// Noise-free blob area.
+        pub payload_area_px: f32 ["px^2"],
+        /// Latent dimensions in use.
+        pub latent_dims: u8 [""],
+        /// 1 when a payload hangs from the drone.
+        pub payload_attached: u8 [""],
+        /// Reserved, zero.
+        pub reserved: [u8; 2] [""],
+    }
+}

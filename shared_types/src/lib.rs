@@ -1,0 +1,52 @@
+//! The wire contract of latent-flight, and nothing else.
+//!
+//! Every message the processes exchange over iceoryx2 is defined here once, as a `#[repr(C)]`,
+//! `ZeroCopySend` struct with a versioned type name, fixed size and no pointers. Each starts
+//! with a [`Header`] (control tick, stamp, per-publisher sequence number) and describes its own
+//! fields ([`FieldDesc`]: name, unit, offset, type) from the same definition, so the logger
+//! renders JSON and JSON Schema without a second copy of the layout. The [`topics`] table
+//! names every service with its type, rate and deadline.
+//!
+//! Messages: [`PayloadObservation`], [`DroneTelemetry`], [`VelocityCommand`],
+//! [`LatentEstimate`], [`PlanDiagnostics`], [`Waypoints`], [`TaskEvent`], [`Health`],
+//! [`SimGroundTruth`]. Velocities in [`VelocityCommand`] are normalised to −1..1; everything
+//! else carries its unit in its name (`u_px`, `area_px`, `stamp_ns`, `vx_mps`).
+#![warn(missing_docs)]
+
+#[macro_use]
+mod wire_enum;
+#[macro_use]
+mod wire_struct;
+
+mod command;
+mod field;
+mod ground_truth;
+mod health;
+mod latent;
+mod message;
+mod observation;
+mod plan;
+mod task;
+mod telemetry;
+mod text;
+pub mod topics;
+
+pub use command::{CommandSource, VelocityCommand};
+pub use field::{write_json_schema, write_json_string, FieldDesc, FieldType, Scalar, WireField};
+pub use ground_truth::SimGroundTruth;
+pub use health::{Health, ProcessState};
+pub use latent::{LatentEstimate, MAX_LATENT_DIMS};
+pub use message::{Header, WireMessage};
+pub use observation::{PayloadObservation, TrackState};
+pub use plan::{PlanDiagnostics, Waypoints, MAX_HORIZON, MAX_PATH_POINTS};
+pub use task::{TaskEvent, TaskEventKind};
+pub use telemetry::{DroneTelemetry, FlightState, LinkState};
+pub use text::Text32;
+pub use topics::{Topic, TopicInfo, TopicVisitor};
+
+/// Control period of the whole pipeline.
+pub const CONTROL_PERIOD_NS: u64 = 250_000_000;
+/// Camera image width.
+pub const IMAGE_WIDTH_PX: u32 = 640;
+/// Camera image height.
+pub const IMAGE_HEIGHT_PX: u32 = 480;

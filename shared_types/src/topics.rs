@@ -1,0 +1,118 @@
+//! The topic table: every service name with its message type, nominal rate and deadline, in
+//! one place, used by publishers, subscribers and the logger alike.
+
+use core::marker::PhantomData;
+use core::time::Duration;
+
+use crate::{
+    DroneTelemetry, Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth,
+    TaskEvent, VelocityCommand, Waypoints, WireMessage,
+};
+
+/// Largest receive buffer any subscriber may ask for (the logger asks for all of it).
+pub const MAX_SUBSCRIBER_BUFFER: usize = 256;
+/// Publishers one topic may have at once.
+pub const MAX_PUBLISHERS: usize = 8;
+/// Subscribers one topic may have at once.
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// Nodes one topic may be opened by at once.
+pub const MAX_NODES: usize = 24;
+
+/// A topic's properties, independent of its message type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TopicInfo {
+    /// iceoryx2 service name (the event service that wakes subscribers has the same name).
+    pub name: &'static str,
+    /// Versioned message type name.
+    pub type_name: &'static str,
+    /// Nominal publish rate in real time.
+    pub rate_hz: f64,
+    /// Longest gap between messages a subscriber accepts before it reports a missed deadline
+    /// (real time only); `None` for sporadic topics.
+    pub deadline: Option<Duration>,
+    /// Messages a late-joining subscriber receives on connect.
+    pub history: usize,
+}
+
+/// A topic carrying messages of type `T`.
+#[derive(Debug)]
+pub struct Topic<T> {
+    /// The type-independent properties.
+    pub info: TopicInfo,
+    _message: PhantomData<fn() -> T>,
+}
+
+impl<T> Clone for Topic<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Topic<T> {}
+
+impl<T: WireMessage> Topic<T> {
+    const fn new(name: &'static str, rate_hz: f64, deadline_ms: u64, history: usize) -> Self {
+        Self {
+            info: TopicInfo {
+                name,
+                type_name: T::TYPE_NAME,
+                rate_hz,
+                deadline: if deadline_ms == 0 {
+                    None
+                } else {
+                    Some(Duration::from_millis(deadline_ms))
+                },
+                history,
+            },
+            _message: PhantomData,
+        }
+    }
+}
+
+/// Called once per topic by [`visit_topics`] with the topic's message type.
+pub trait TopicVisitor {
+    /// Handles one topic.
+    fn visit<T: WireMessage>(&mut self, topic: Topic<T>);
+}
+
+macro_rules! topic_table {
+    ($( $(#[doc = $doc:literal])* $const_name:ident : $ty:ty = ($name:literal, $rate:expr, $deadline_ms:expr, $history:expr); )*) => {
+        $(
+            $(#[doc = $doc])*
+            pub const $const_name: Topic<$ty> = Topic::new($name, $rate, $deadline_ms, $history);
+        )*
+
+        /// Every topic, in table order.
+        pub const ALL_TOPICS: &[TopicInfo] = &[$($const_name.info),*];
+
+        /// Calls `visitor` once per topic, with its message type.
+        pub fn visit_topics<V: TopicVisitor>(visitor: &mut V) {
+            $( visitor.visit($const_name); )*
+        }
+    };
+}
+
+topic_table! {
+    /// Payload seen by the camera: camera rate (30 Hz) in real time, one per tick in lockstep.
+    PAYLOAD_OBSERVATION: PayloadObservation = ("latent_flight/payload_observation", 30.0, 250, 0);
+    /// Drone state from the Tello link (10 Hz).
+    DRONE_TELEMETRY: DroneTelemetry = ("latent_flight/drone_telemetry", 10.0, 500, 0);
+    /// Velocity command, one per tick (4 Hz); the deadline is the period plus 20 % jitter.
+    VELOCITY_COMMAND: VelocityCommand = ("latent_flight/velocity_command", 4.0, 300, 0);
+    /// Latent posterior, one per tick; a late joiner gets the latest.
+    LATENT_ESTIMATE: LatentEstimate = ("latent_flight/latent_estimate", 4.0, 500, 1);
+    /// Planner diagnostics, one per tick.
+    PLAN_DIAGNOSTICS: PlanDiagnostics = ("latent_flight/plan_diagnostics", 4.0, 0, 0);
+    /// Path targets, one per tick.
+    WAYPOINTS: Waypoints = ("latent_flight/waypoints", 4.0, 0, 0);
+    /// Mission phase changes (sporadic); a late joiner gets the last few.
+    TASK_EVENT: TaskEvent = ("latent_flight/task_event", 0.0, 0, 4);
+    /// Every process's health, about 1 Hz each.
+    HEALTH: Health = ("latent_flight/health", 1.0, 3000, 0);
+    /// Simulator ground truth, for evaluation only.
+    SIM_GROUND_TRUTH: SimGroundTruth = ("latent_flight/sim_ground_truth", 4.0, 0, 0);
+}
+
+/// The topic with this service name, if any.
+pub fn topic_by_name(name: &str) -> Option<&'static TopicInfo> {
+    ALL_TOPICS.iter().find(|t| t.name == name)
+}
