@@ -1,0 +1,183 @@
+//! [`Bus`]: one process's iceoryx2 node under a configurable service-name prefix, the factory
+//! of its typed ports, and dead-node detection with stale-resource cleanup.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::prelude::*;
+use serde::Deserialize;
+use shared_types::{Topic, WireMessage};
+
+use crate::error::{ipc, BusError};
+use crate::publisher::Publisher;
+use crate::subscriber::Subscriber;
+
+/// Where and how the processes of one run meet.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BusConfig {
+    /// Prefix of every iceoryx2 file of this run; processes with different prefixes never see
+    /// each other (each test uses its own).
+    pub prefix: String,
+    /// iceoryx2 config file, relative to the mission file; iceoryx2's defaults when absent.
+    #[serde(default)]
+    pub iceoryx2_config: Option<PathBuf>,
+}
+
+impl BusConfig {
+    /// A bus with this prefix and iceoryx2's default settings.
+    pub fn with_prefix(prefix: impl Into<String>) -> Self {
+        Self {
+            prefix: prefix.into(),
+            iceoryx2_config: None,
+        }
+    }
+}
+
+/// A node that died without cleaning up, found and cleaned by [`Bus::cleanup_dead_nodes`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DeadNode {
+    /// The dead node's name ("" if it had none).
+    pub name: String,
+    /// Whether its stale resources were removed (false: another process is doing it, or
+    /// permissions forbid it).
+    pub cleaned: bool,
+}
+
+/// One process's connection to the bus.
+pub struct Bus {
+    node: Node<ipc::Service>,
+    config: Config,
+    name: String,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus")
+            .field("name", &self.name)
+            .field("prefix", &self.config.global.prefix)
+            .finish()
+    }
+}
+
+impl Bus {
+    /// Opens a node named `node_name` under the configured prefix.
+    ///
+    /// iceoryx2's own signal handling is disabled: [`crate::Shutdown`] owns SIGINT/SIGTERM
+    /// (the two conflict, see DESIGN.md §2).
+    pub fn open(cfg: &BusConfig, node_name: &str) -> Result<Self, BusError> {
+        let mut config = match &cfg.iceoryx2_config {
+            Some(path) => {
+                let file = FilePath::new(path.as_os_str().as_encoded_bytes()).map_err(|e| {
+                    BusError::Iceoryx2Config {
+                        path: path.clone(),
+                        source: format!("not a valid path: {e:?}").into(),
+                    }
+                })?;
+                Config::from_file(&file).map_err(|e| BusError::Iceoryx2Config {
+                    path: path.clone(),
+                    source: ipc(e),
+                })?
+            }
+            None => Config::default(),
+        };
+        let prefix_ok = !cfg.prefix.is_empty()
+            && cfg
+                .prefix
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        let prefix = FileName::new(cfg.prefix.as_bytes())
+            .ok()
+            .filter(|_| prefix_ok);
+        config.global.prefix = prefix.ok_or_else(|| BusError::InvalidPrefix {
+            prefix: cfg.prefix.clone(),
+        })?;
+        let name = NodeName::new(node_name).map_err(|_| BusError::InvalidNodeName {
+            name: node_name.to_owned(),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| BusError::Node {
+                name: node_name.to_owned(),
+                source: ipc(e),
+            })?;
+        Ok(Self {
+            node,
+            config,
+            name: node_name.to_owned(),
+        })
+    }
+
+    /// The node's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The service-name prefix.
+    pub fn prefix(&self) -> String {
+        self.config.global.prefix.to_string()
+    }
+
+    pub(crate) fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// A publisher on `topic`; sending also wakes the topic's subscribers.
+    pub fn publisher<T: WireMessage>(&self, topic: Topic<T>) -> Result<Publisher<T>, BusError> {
+        Publisher::create(self, topic)
+    }
+
+    /// A subscriber on `topic` with a receive buffer of `buffer` messages (at most
+    /// [`shared_types::topics::MAX_SUBSCRIBER_BUFFER`]); when it overflows the oldest message
+    /// is dropped and counted, the publisher is never blocked.
+    pub fn subscriber<T: WireMessage>(
+        &self,
+        topic: Topic<T>,
+        buffer: usize,
+    ) -> Result<Subscriber<T>, BusError> {
+        Subscriber::create(self, topic, buffer)
+    }
+
+    /// Finds nodes of this prefix whose process died, removes their stale resources (so their
+    /// ports vanish from every service and a restarted process connects cleanly) and returns
+    /// them.
+    pub fn cleanup_dead_nodes(&self) -> Result<Vec<DeadNode>, BusError> {
+        let mut dead = Vec::new();
+        Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Dead(view) = state {
+                let name = view
+                    .details()
+                    .as_ref()
+                    .map(|d| d.name().to_string())
+                    .unwrap_or_default();
+                let cleaned = view
+                    .blocking_remove_stale_resources(Duration::from_millis(100))
+                    .is_ok();
+                dead.push(DeadNode { name, cleaned });
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| BusError::NodeList { source: ipc(e) })?;
+        Ok(dead)
+    }
+
+    /// Names of the live nodes under this prefix (this one included).
+    pub fn alive_nodes(&self) -> Result<Vec<String>, BusError> {
+        let mut alive = Vec::new();
+        Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Alive(view) = state {
+                if let Some(d) = view.details() {
+                    alive.push(d.name().to_string());
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| BusError::NodeList { source: ipc(e) })?;
+        Ok(alive)
+    }
+}

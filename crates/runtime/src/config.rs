@@ -1,0 +1,258 @@
+//! Typed configuration from a mission TOML file: one `[section]` per concern, each parsed
+//! into a serde struct that rejects unknown keys, with errors naming the file and the key.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
+
+use crate::bus::BusConfig;
+
+/// Every top-level section a mission file may have; anything else is a typo.
+pub const MISSION_SECTIONS: &[&str] = &[
+    "bus",
+    "clock",
+    "launch",
+    "logger",
+    "bus_probe",
+    "sim_world",
+    "camera_tracker",
+    "tello_link",
+    "latent_estimator",
+    "mpc_planner",
+];
+
+/// Loading or validating configuration failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("config {path}: cannot read: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML.
+    #[error("config {path}: invalid TOML: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A top-level section no process knows.
+    #[error("config {path}: unknown section [{section}] (known: {known})")]
+    UnknownSection {
+        /// The file.
+        path: PathBuf,
+        /// The section name.
+        section: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// A required section is absent.
+    #[error("config {path}: missing section [{section}]")]
+    MissingSection {
+        /// The file.
+        path: PathBuf,
+        /// The section name.
+        section: String,
+    },
+    /// A key is unknown, missing, of the wrong type or out of range.
+    #[error("config {path}: key `{key}`: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Dotted path of the key, section first (`logger.flush_period_s`).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// How the processes of a run advance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClockMode {
+    /// Each process on the wall clock; the planner's 4 Hz loop defines the tick.
+    Realtime,
+    /// The simulator publishes observation k and waits for command k; faster than real time
+    /// and bit-for-bit reproducible.
+    Lockstep,
+}
+
+/// The `[clock]` section.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClockConfig {
+    /// Real time or lockstep.
+    pub mode: ClockMode,
+    /// Control period.
+    #[serde(default = "default_period_s")]
+    pub period_s: f64,
+    /// In lockstep: how long to wait for the awaited message before counting a missed
+    /// deadline.
+    #[serde(default = "default_lockstep_timeout_s")]
+    pub lockstep_timeout_s: f64,
+}
+
+fn default_period_s() -> f64 {
+    0.25
+}
+
+fn default_lockstep_timeout_s() -> f64 {
+    2.0
+}
+
+impl Default for ClockConfig {
+    fn default() -> Self {
+        Self {
+            mode: ClockMode::Realtime,
+            period_s: default_period_s(),
+            lockstep_timeout_s: default_lockstep_timeout_s(),
+        }
+    }
+}
+
+/// A parsed mission file.
+#[derive(Debug, Clone)]
+pub struct MissionFile {
+    path: PathBuf,
+    text: String,
+    table: toml::Table,
+}
+
+impl MissionFile {
+    /// Reads and parses `path`, rejecting unknown top-level sections.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref().to_path_buf();
+        let text = std::fs::read_to_string(&path).map_err(|source| ConfigError::Read {
+            path: path.clone(),
+            source,
+        })?;
+        Self::parse(path, text)
+    }
+
+    /// Parses `text` as if read from `path`.
+    pub fn parse(path: PathBuf, text: String) -> Result<Self, ConfigError> {
+        let table: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Syntax {
+            path: path.clone(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        for section in table.keys() {
+            if !MISSION_SECTIONS.contains(&section.as_str()) {
+                return Err(ConfigError::UnknownSection {
+                    path,
+                    section: section.clone(),
+                    known: MISSION_SECTIONS.join(", "),
+                });
+            }
+        }
+        Ok(Self { path, text, table })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The file's text (recorded in each log's metadata).
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// A path named in the file, taken relative to the file's directory.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.path.parent().unwrap_or(Path::new(".")).join(p)
+        }
+    }
+
+    /// Section `name`, which must exist.
+    pub fn section<T: DeserializeOwned>(&self, name: &str) -> Result<T, ConfigError> {
+        match self.table.get(name) {
+            Some(value) => self.deserialize(name, value.clone()),
+            None => Err(ConfigError::MissingSection {
+                path: self.path.clone(),
+                section: name.to_owned(),
+            }),
+        }
+    }
+
+    /// Section `name`, or the type's default when absent.
+    pub fn section_or_default<T: DeserializeOwned + Default>(
+        &self,
+        name: &str,
+    ) -> Result<T, ConfigError> {
+        match self.table.get(name) {
+            Some(value) => self.deserialize(name, value.clone()),
+            None => Ok(T::default()),
+        }
+    }
+
+    /// The `[bus]` section, with `iceoryx2_config` resolved against the file's directory.
+    pub fn bus(&self) -> Result<BusConfig, ConfigError> {
+        let mut bus: BusConfig = self.section("bus")?;
+        bus.iceoryx2_config = bus.iceoryx2_config.map(|p| self.resolve(&p));
+        Ok(bus)
+    }
+
+    /// The `[clock]` section (real time, 0.25 s, when absent).
+    pub fn clock(&self) -> Result<ClockConfig, ConfigError> {
+        let clock: ClockConfig = self.section_or_default("clock")?;
+        if !(clock.period_s > 0.0 && clock.period_s.is_finite()) {
+            return Err(self.invalid("clock.period_s", "must be a positive number of seconds"));
+        }
+        if !(clock.lockstep_timeout_s > 0.0 && clock.lockstep_timeout_s.is_finite()) {
+            return Err(self.invalid(
+                "clock.lockstep_timeout_s",
+                "must be a positive number of seconds",
+            ));
+        }
+        Ok(clock)
+    }
+
+    /// An [`ConfigError::Invalid`] for `key` of this file, for checks serde cannot express.
+    pub fn invalid(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError::Invalid {
+            path: self.path.clone(),
+            key: key.to_owned(),
+            message: message.into(),
+        }
+    }
+
+    fn deserialize<T: DeserializeOwned>(
+        &self,
+        name: &str,
+        value: toml::Value,
+    ) -> Result<T, ConfigError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let inner = e.path().to_string();
+            let key = if inner == "." || inner.is_empty() {
+                name.to_owned()
+            } else {
+                format!("{name}.{inner}")
+            };
+            let message = e.into_inner().message().to_owned();
+            // An unknown field is reported at its parent; name the field itself.
+            let key = match unknown_field(&message) {
+                Some(field) => format!("{key}.{field}"),
+                None => key,
+            };
+            ConfigError::Invalid {
+                path: self.path.clone(),
+                key,
+                message,
+            }
+        })
+    }
+}
+
+fn unknown_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("unknown field `")?;
+    rest.split('`').next()
+}

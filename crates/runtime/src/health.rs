@@ -1,0 +1,80 @@
+//! [`HealthReporter`]: publishes a process's [`Health`] about once a second.
+
+use shared_types::topics::HEALTH;
+use shared_types::{Health, ProcessState, Text32};
+
+use crate::bus::Bus;
+use crate::clock::monotonic_ns;
+use crate::error::{BusError, SendError};
+use crate::loop_stats::LoopStats;
+use crate::publisher::Publisher;
+
+/// Period of health reports.
+pub const HEALTH_PERIOD_NS: u64 = 1_000_000_000;
+
+/// Publishes the process's health on the health topic.
+#[derive(Debug)]
+pub struct HealthReporter {
+    publisher: Publisher<Health>,
+    process: Text32,
+    pid: u32,
+    last_report_ns: Option<u64>,
+}
+
+impl HealthReporter {
+    /// A reporter for process `name` on `bus`.
+    pub fn new(bus: &Bus, name: &str) -> Result<Self, BusError> {
+        Ok(Self {
+            publisher: bus.publisher(HEALTH)?,
+            process: Text32::new(name),
+            pid: std::process::id(),
+            last_report_ns: None,
+        })
+    }
+
+    /// Publishes now if a report period has passed since the last one.
+    pub fn maybe_report(
+        &mut self,
+        stats: &mut LoopStats,
+        state: ProcessState,
+        step: u64,
+    ) -> Result<bool, SendError> {
+        let now = monotonic_ns();
+        if self
+            .last_report_ns
+            .is_some_and(|t| now.saturating_sub(t) < HEALTH_PERIOD_NS)
+        {
+            return Ok(false);
+        }
+        self.report(stats, state, step)?;
+        Ok(true)
+    }
+
+    /// Publishes now (also use on state changes and at shutdown).
+    pub fn report(
+        &mut self,
+        stats: &mut LoopStats,
+        state: ProcessState,
+        step: u64,
+    ) -> Result<(), SendError> {
+        let now = monotonic_ns();
+        let timing = stats.take_summary();
+        let mut h = Health {
+            process: self.process,
+            pid: self.pid,
+            state: state.to_wire(),
+            loop_p50_us: timing.p50_us,
+            loop_p99_us: timing.p99_us,
+            loop_max_us: timing.max_us,
+            missed_deadlines: stats.missed_deadlines,
+            dropped_messages: stats.dropped_messages,
+            loop_count: stats.loop_count,
+            ..Default::default()
+        };
+        h.header.step = step;
+        h.header.stamp_ns = now;
+        self.publisher.send(h)?;
+        self.last_report_ns = Some(now);
+        Ok(())
+    }
+}

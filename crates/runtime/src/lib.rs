@@ -1,0 +1,40 @@
+//! The iceoryx2 wiring every latent-flight process uses; processes stay thin glue.
+//!
+//! - [`Bus`]: a node under a per-run service-name prefix (tests use a unique one each), the
+//!   factory of typed ports, dead-node detection and stale-resource cleanup.
+//! - [`Publisher`] / [`Subscriber`]: each topic of [`shared_types::topics`] is a
+//!   publish-subscribe service paired with an event service; a send notifies, a wake drains
+//!   completely (events coalesce). Per-publisher sequence numbers count loss and reordering.
+//! - [`EventLoop`]: a WaitSet over inputs with deadlines and an interval; missed deadlines and
+//!   loop-body times go into [`LoopStats`], which [`HealthReporter`] publishes.
+//! - [`lockstep::await_step`]: advance when tick k's message arrives (deterministic runs).
+//! - [`Shutdown`]: SIGINT and SIGTERM through `ctrlc`, iceoryx2's own handling disabled.
+//! - [`config`]: mission TOML files into typed structs, unknown keys rejected, errors naming
+//!   the file and the key.
+#![warn(missing_docs)]
+
+mod bus;
+pub mod clock;
+pub mod config;
+pub mod error;
+pub mod event_loop;
+mod health;
+pub mod lockstep;
+mod logging;
+mod loop_stats;
+mod ports;
+mod publisher;
+mod sequence;
+mod shutdown;
+mod subscriber;
+
+pub use bus::{Bus, BusConfig, DeadNode};
+pub use clock::monotonic_ns;
+pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};
+pub use health::{HealthReporter, HEALTH_PERIOD_NS};
+pub use logging::init_logging;
+pub use loop_stats::{LoopStats, TimingSummary};
+pub use publisher::Publisher;
+pub use sequence::{SequenceCheck, SequenceTracker};
+pub use shutdown::Shutdown;
+pub use subscriber::{Subscriber, SubscriberStats};

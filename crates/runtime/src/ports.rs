@@ -1,0 +1,49 @@
+//! Opening a topic's two iceoryx2 services (publish-subscribe for the data, event for the
+//! wake-up) with the same settings in every role, as iceoryx2 requires.
+
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use shared_types::topics::{MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS, MAX_SUBSCRIBER_BUFFER};
+use shared_types::{Topic, WireMessage};
+
+use crate::bus::Bus;
+use crate::error::{ipc, BusError};
+
+pub(crate) type DataService<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
+pub(crate) type EventService = event::PortFactory<ipc::Service>;
+
+pub(crate) fn open_services<T: WireMessage>(
+    bus: &Bus,
+    topic: Topic<T>,
+) -> Result<(DataService<T>, EventService), BusError> {
+    let name = topic.info.name;
+    let service_err = |e: Box<dyn std::error::Error + Send + Sync>| BusError::Service {
+        topic: name,
+        source: e,
+    };
+    let service_name = ServiceName::new(name).map_err(|e| service_err(ipc(e)))?;
+    let data = bus
+        .node()
+        .service_builder(&service_name)
+        .publish_subscribe::<T>()
+        // Safe overflow: a slow subscriber (the logger) loses its oldest message, which it
+        // sees as a sequence gap; the publisher is never blocked.
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(MAX_SUBSCRIBER_BUFFER)
+        .history_size(topic.info.history)
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| service_err(ipc(e)))?;
+    let events = bus
+        .node()
+        .service_builder(&service_name)
+        .event()
+        .max_notifiers(MAX_PUBLISHERS)
+        .max_listeners(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| service_err(ipc(e)))?;
+    Ok((data, events))
+}

@@ -1,0 +1,91 @@
+//! [`Publisher`]: sends a wire message and wakes the topic's subscribers.
+
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::prelude::*;
+use shared_types::{Topic, WireMessage};
+
+use crate::bus::Bus;
+use crate::error::{ipc, BusError, SendError};
+use crate::ports::open_services;
+
+/// A typed publisher paired with the topic's event notifier.
+///
+/// Every sent message gets the next per-publisher sequence number in `header.seq`, so that
+/// subscribers can count loss and reordering.
+pub struct Publisher<T: WireMessage> {
+    topic: Topic<T>,
+    publisher: IoxPublisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    next_seq: u64,
+}
+
+impl<T: WireMessage> std::fmt::Debug for Publisher<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Publisher")
+            .field("topic", &self.topic.info.name)
+            .field("next_seq", &self.next_seq)
+            .finish()
+    }
+}
+
+impl<T: WireMessage> Publisher<T> {
+    pub(crate) fn create(bus: &Bus, topic: Topic<T>) -> Result<Self, BusError> {
+        let (data, events) = open_services(bus, topic)?;
+        let port_err = |port, e| BusError::Port {
+            topic: topic.info.name,
+            port,
+            source: e,
+        };
+        let publisher = data
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err("publisher", ipc(e)))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err("notifier", ipc(e)))?;
+        Ok(Self {
+            topic,
+            publisher,
+            notifier,
+            next_seq: 0,
+        })
+    }
+
+    /// The topic.
+    pub fn topic(&self) -> Topic<T> {
+        self.topic
+    }
+
+    /// Messages sent so far (the next `header.seq`).
+    pub fn sent(&self) -> u64 {
+        self.next_seq
+    }
+
+    /// Stamps `header.seq`, writes the message into shared memory, sends it, then notifies
+    /// (in that order, so a woken subscriber always finds the message). Returns the sequence
+    /// number used.
+    pub fn send(&mut self, mut msg: T) -> Result<u64, SendError> {
+        let topic = self.topic.info.name;
+        let seq = self.next_seq;
+        msg.header_mut().seq = seq;
+        let sample = self.publisher.loan_uninit().map_err(|e| SendError::Loan {
+            topic,
+            source: ipc(e),
+        })?;
+        sample
+            .write_payload(msg)
+            .send()
+            .map_err(|e| SendError::Send {
+                topic,
+                source: ipc(e),
+            })?;
+        self.next_seq += 1;
+        self.notifier.notify().map_err(|e| SendError::Notify {
+            topic,
+            source: ipc(e),
+        })?;
+        Ok(seq)
+    }
+}
