@@ -46,6 +46,84 @@ pub struct DeadNode {
     pub cleaned: bool,
 }
 
+/// What [`close_domain`] found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DomainClose {
+    /// No node was alive; dead nodes were cleaned and the domain's last file removed.
+    Closed {
+        /// Dead nodes that were cleaned on the way.
+        dead_cleaned: usize,
+    },
+    /// These nodes are still alive; nothing was removed.
+    InUse(Vec<String>),
+}
+
+/// Removes every trace of the prefix's domain once no node of it is alive: the stale
+/// resources of dead nodes, and the node-counter segment iceoryx2 keeps per domain (it
+/// survives its last node by design). Run at the end of a run or test.
+pub fn close_domain(cfg: &BusConfig) -> Result<DomainClose, BusError> {
+    let config = iceoryx2_config(cfg)?;
+    let mut alive = Vec::new();
+    let mut dead_cleaned = 0;
+    Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(view) => alive.push(
+                view.details()
+                    .as_ref()
+                    .map(|d| d.name().to_string())
+                    .unwrap_or_default(),
+            ),
+            NodeState::Dead(view) => {
+                dead_cleaned += usize::from(
+                    view.blocking_remove_stale_resources(Duration::from_millis(100))
+                        .is_ok(),
+                );
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => alive.push(String::new()),
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::NodeList { source: ipc(e) })?;
+    if !alive.is_empty() {
+        return Ok(DomainClose::InUse(alive));
+    }
+    // SAFETY: no node of this domain is alive (checked just above), which is the function's
+    // requirement; a process that opens the domain right now recreates the segment.
+    unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
+        .map_err(|e| BusError::NodeList { source: ipc(e) })?;
+    Ok(DomainClose::Closed { dead_cleaned })
+}
+
+fn iceoryx2_config(cfg: &BusConfig) -> Result<Config, BusError> {
+    let mut config = match &cfg.iceoryx2_config {
+        Some(path) => {
+            let file = FilePath::new(path.as_os_str().as_encoded_bytes()).map_err(|e| {
+                BusError::Iceoryx2Config {
+                    path: path.clone(),
+                    source: format!("not a valid path: {e:?}").into(),
+                }
+            })?;
+            Config::from_file(&file).map_err(|e| BusError::Iceoryx2Config {
+                path: path.clone(),
+                source: ipc(e),
+            })?
+        }
+        None => Config::default(),
+    };
+    let prefix_ok = !cfg.prefix.is_empty()
+        && cfg
+            .prefix
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    let prefix = FileName::new(cfg.prefix.as_bytes())
+        .ok()
+        .filter(|_| prefix_ok);
+    config.global.prefix = prefix.ok_or_else(|| BusError::InvalidPrefix {
+        prefix: cfg.prefix.clone(),
+    })?;
+    Ok(config)
+}
+
 /// One process's connection to the bus.
 pub struct Bus {
     node: Node<ipc::Service>,
@@ -68,32 +146,7 @@ impl Bus {
     /// iceoryx2's own signal handling is disabled: [`crate::Shutdown`] owns SIGINT/SIGTERM
     /// (the two conflict, see DESIGN.md §2).
     pub fn open(cfg: &BusConfig, node_name: &str) -> Result<Self, BusError> {
-        let mut config = match &cfg.iceoryx2_config {
-            Some(path) => {
-                let file = FilePath::new(path.as_os_str().as_encoded_bytes()).map_err(|e| {
-                    BusError::Iceoryx2Config {
-                        path: path.clone(),
-                        source: format!("not a valid path: {e:?}").into(),
-                    }
-                })?;
-                Config::from_file(&file).map_err(|e| BusError::Iceoryx2Config {
-                    path: path.clone(),
-                    source: ipc(e),
-                })?
-            }
-            None => Config::default(),
-        };
-        let prefix_ok = !cfg.prefix.is_empty()
-            && cfg
-                .prefix
-                .bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-        let prefix = FileName::new(cfg.prefix.as_bytes())
-            .ok()
-            .filter(|_| prefix_ok);
-        config.global.prefix = prefix.ok_or_else(|| BusError::InvalidPrefix {
-            prefix: cfg.prefix.clone(),
-        })?;
+        let config = iceoryx2_config(cfg)?;
         let name = NodeName::new(node_name).map_err(|_| BusError::InvalidNodeName {
             name: node_name.to_owned(),
         })?;

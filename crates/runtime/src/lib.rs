@@ -28,7 +28,7 @@ mod sequence;
 mod shutdown;
 mod subscriber;
 
-pub use bus::{Bus, BusConfig, DeadNode};
+pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
 pub use clock::monotonic_ns;
 pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};

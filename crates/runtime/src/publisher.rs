@@ -3,11 +3,12 @@
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::PortFactory;
 use shared_types::{Topic, WireMessage};
 
 use crate::bus::Bus;
 use crate::error::{ipc, BusError, SendError};
-use crate::ports::open_services;
+use crate::ports::{open_services, DataService};
 
 /// A typed publisher paired with the topic's event notifier.
 ///
@@ -15,6 +16,7 @@ use crate::ports::open_services;
 /// subscribers can count loss and reordering.
 pub struct Publisher<T: WireMessage> {
     topic: Topic<T>,
+    data: DataService<T>,
     publisher: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     next_seq: u64,
@@ -47,6 +49,7 @@ impl<T: WireMessage> Publisher<T> {
             .map_err(|e| port_err("notifier", ipc(e)))?;
         Ok(Self {
             topic,
+            data,
             publisher,
             notifier,
             next_seq: 0,
@@ -56,6 +59,25 @@ impl<T: WireMessage> Publisher<T> {
     /// The topic.
     pub fn topic(&self) -> Topic<T> {
         self.topic
+    }
+
+    /// Subscribers currently connected to the topic (in any process).
+    pub fn subscriber_count(&self) -> usize {
+        self.data.dynamic_config().number_of_subscribers()
+    }
+
+    /// Waits until at least `n` subscribers are connected, for at most `timeout`; returns
+    /// whether they are. Start-up helper: a message sent before a subscriber connects is
+    /// not delivered to it (beyond the topic's history).
+    pub fn wait_for_subscribers(&self, n: usize, timeout: std::time::Duration) -> bool {
+        let start = std::time::Instant::now();
+        while self.subscriber_count() < n {
+            if start.elapsed() >= timeout {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        true
     }
 
     /// Messages sent so far (the next `header.seq`).

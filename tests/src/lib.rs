@@ -1,0 +1,188 @@
+//! Support for tests that run real processes: a guard that never leaves a child behind,
+//! unique iceoryx2 prefixes, a check that no shared-memory file of a prefix is left, and the
+//! location of the workspace's binaries.
+//!
+//! The end-to-end tests in this package's `tests/` spawn the real process binaries; they are
+//! built by `cargo build --workspace --bins` (which `scripts/test.sh` runs first).
+#![warn(missing_docs)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// A unique iceoryx2 prefix for one test: the test's tag, the process id and a counter.
+pub fn unique_prefix(tag: &str) -> String {
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::SeqCst);
+    let tag: String = tag
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .take(16)
+        .collect();
+    format!("lft_{tag}_{}_{n}_", std::process::id())
+}
+
+/// Files of `prefix` that iceoryx2 left in shared memory and its runtime directory.
+pub fn leftovers(prefix: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                found.push(e.path());
+            }
+        }
+    }
+    found
+}
+
+/// Waits up to `timeout` for iceoryx2 to remove every file of `prefix`; returns what is
+/// still there.
+pub fn wait_for_no_leftovers(prefix: &str, timeout: Duration) -> Vec<PathBuf> {
+    let start = Instant::now();
+    loop {
+        let left = leftovers(prefix);
+        if left.is_empty() || start.elapsed() >= timeout {
+            return left;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The directory of the workspace's built binaries (next to the running test's `deps/`).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().unwrap_or_default();
+    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    if dir.ends_with("deps") {
+        dir.pop();
+    }
+    dir
+}
+
+/// Path of workspace binary `name`; panics with the command to build it when missing
+/// (tests only).
+pub fn bin(name: &str) -> PathBuf {
+    let path = bin_dir().join(name);
+    assert!(
+        path.exists(),
+        "{} is not built: run `cargo build --workspace --bins` first (scripts/test.sh does)",
+        path.display()
+    );
+    path
+}
+
+/// The workspace root (where `config/` lives).
+pub fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
+}
+
+/// A child process that is killed (SIGKILL) and reaped when the guard drops, so that no
+/// test leaves a process behind, even when it panics.
+#[derive(Debug)]
+pub struct ChildGuard {
+    child: Option<Child>,
+    name: String,
+}
+
+impl ChildGuard {
+    /// Spawns `cmd` with stdout piped (read it with [`ChildGuard::stdout_lines`]).
+    pub fn spawn(name: &str, cmd: &mut Command) -> std::io::Result<Self> {
+        let child = cmd.stdout(Stdio::piped()).spawn()?;
+        Ok(Self {
+            child: Some(child),
+            name: name.to_owned(),
+        })
+    }
+
+    /// Process id.
+    pub fn pid(&self) -> i32 {
+        self.child.as_ref().map(|c| c.id() as i32).unwrap_or(-1)
+    }
+
+    /// The name given at spawn.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Takes the child's stdout as a line reader.
+    pub fn stdout_lines(&mut self) -> Option<std::io::Lines<BufReader<ChildStdout>>> {
+        let out = self.child.as_mut()?.stdout.take()?;
+        Some(BufReader::new(out).lines())
+    }
+
+    /// Sends `signal` (e.g. `libc::SIGINT`).
+    pub fn signal(&self, signal: i32) {
+        if let Some(c) = &self.child {
+            // SAFETY: kill(2) on our own child's pid; the child is not reaped yet, so the
+            // pid cannot have been reused.
+            unsafe { libc::kill(c.id() as i32, signal) };
+        }
+    }
+
+    /// SIGKILL and reap.
+    pub fn kill(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
+    /// Waits up to `timeout` for the child to exit; `None` if it is still running.
+    pub fn wait_timeout(&mut self, timeout: Duration) -> Option<ExitStatus> {
+        let start = Instant::now();
+        loop {
+            let c = self.child.as_mut()?;
+            match c.try_wait() {
+                Ok(Some(status)) => {
+                    self.child = None;
+                    return Some(status);
+                }
+                Ok(None) if start.elapsed() < timeout => {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                _ => return None,
+            }
+        }
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Reads lines from `lines` until one satisfies `pred` (returned), the stream ends or
+/// `timeout` passes (then `None`). The reader blocks, so the timeout is checked between
+/// lines; use for children that print regularly or exit.
+pub fn wait_for_line(
+    lines: &mut impl Iterator<Item = std::io::Result<String>>,
+    timeout: Duration,
+    pred: impl Fn(&str) -> bool,
+) -> Option<String> {
+    let start = Instant::now();
+    for line in lines.by_ref() {
+        let Ok(line) = line else {
+            return None;
+        };
+        if pred(&line) {
+            return Some(line);
+        }
+        if start.elapsed() > timeout {
+            return None;
+        }
+    }
+    None
+}
