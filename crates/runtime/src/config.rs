@@ -116,6 +116,19 @@ impl Default for ClockConfig {
     }
 }
 
+/// The `[launch]` section: the run as a whole (read by scripts/launch.sh and the logger).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaunchConfig {
+    /// Processes to start, in order.
+    pub processes: Vec<String>,
+    /// Seed of every random stream of the run.
+    pub seed: u64,
+    /// Seconds until the run is stopped; until a process ends it when absent.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+}
+
 /// A parsed mission file.
 #[derive(Debug, Clone)]
 pub struct MissionFile {
@@ -216,6 +229,11 @@ impl MissionFile {
         Ok(clock)
     }
 
+    /// The `[launch]` section.
+    pub fn launch(&self) -> Result<LaunchConfig, ConfigError> {
+        self.section("launch")
+    }
+
     /// An [`ConfigError::Invalid`] for `key` of this file, for checks serde cannot express.
     pub fn invalid(&self, key: &str, message: impl Into<String>) -> ConfigError {
         ConfigError::Invalid {
@@ -238,11 +256,6 @@ impl MissionFile {
                 format!("{name}.{inner}")
             };
             let message = e.into_inner().message().to_owned();
-            // An unknown field is reported at its parent; name the field itself.
-            let key = match unknown_field(&message) {
-                Some(field) => format!("{key}.{field}"),
-                None => key,
-            };
             ConfigError::Invalid {
                 path: self.path.clone(),
                 key,
@@ -250,9 +263,4 @@ impl MissionFile {
             }
         })
     }
-}
-
-fn unknown_field(message: &str) -> Option<&str> {
-    let rest = message.strip_prefix("unknown field `")?;
-    rest.split('`').next()
 }

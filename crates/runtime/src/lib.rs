@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 mod bus;
+mod cli;
 pub mod clock;
 pub mod config;
 pub mod error;
@@ -29,6 +30,7 @@ mod shutdown;
 mod subscriber;
 
 pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
+pub use cli::ProcessArgs;
 pub use clock::monotonic_ns;
 pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};

@@ -1,0 +1,192 @@
+//! Bad configuration is rejected with an error naming the file and the key.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use runtime::config::{ClockMode, ConfigError, MissionFile};
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct LoggerSection {
+    dir: PathBuf,
+    flush_period_s: f64,
+    #[serde(default)]
+    limits: Limits,
+}
+
+#[derive(Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct Limits {
+    #[serde(default)]
+    max_mb: u32,
+}
+
+fn mission(text: &str) -> Result<MissionFile, ConfigError> {
+    MissionFile::parse(PathBuf::from("/cfg/mission.toml"), text.to_owned())
+}
+
+const GOOD: &str = r#"
+[bus]
+prefix = "lf_"
+iceoryx2_config = "iceoryx2.toml"
+
+[clock]
+mode = "lockstep"
+
+[logger]
+dir = "logs"
+flush_period_s = 1.0
+"#;
+
+#[test]
+fn a_good_file_parses_into_typed_sections() {
+    let m = mission(GOOD).unwrap();
+    let logger: LoggerSection = m.section("logger").unwrap();
+    assert_eq!(logger.flush_period_s, 1.0);
+    assert_eq!(logger.limits, Limits::default());
+    let bus = m.bus().unwrap();
+    assert_eq!(bus.prefix, "lf_");
+    // Paths in the file are relative to the file.
+    assert_eq!(
+        bus.iceoryx2_config,
+        Some(PathBuf::from("/cfg/iceoryx2.toml"))
+    );
+    let clock = m.clock().unwrap();
+    assert_eq!(clock.mode, ClockMode::Lockstep);
+    assert_eq!(clock.period_s, 0.25);
+}
+
+fn invalid_key(err: ConfigError) -> (PathBuf, String, String) {
+    match err {
+        ConfigError::Invalid { path, key, message } => (path, key, message),
+        other => panic!("expected an invalid-key error, got {other:?}"),
+    }
+}
+
+#[test]
+fn an_unknown_key_is_named_with_its_section() {
+    let m = mission(&GOOD.replace(
+        "flush_period_s = 1.0",
+        "flush_period_s = 1.0\nflush_perod = 2",
+    ))
+    .unwrap();
+    let err = m.section::<LoggerSection>("logger").unwrap_err();
+    let text = err.to_string();
+    let (path, key, message) = invalid_key(err);
+    assert_eq!(path, PathBuf::from("/cfg/mission.toml"));
+    assert_eq!(key, "logger.flush_perod");
+    assert!(message.contains("unknown field"), "{message}");
+    assert!(
+        text.contains("/cfg/mission.toml") && text.contains("logger.flush_perod"),
+        "{text}"
+    );
+}
+
+#[test]
+fn an_unknown_key_in_a_nested_table_is_named_with_its_full_path() {
+    let m = mission(&format!("{GOOD}\n[logger.limits]\nmax_mbytes = 3\n")).unwrap();
+    let (_, key, _) = invalid_key(m.section::<LoggerSection>("logger").unwrap_err());
+    assert_eq!(key, "logger.limits.max_mbytes");
+}
+
+#[test]
+fn a_wrong_type_is_named_with_its_key() {
+    let m = mission(&GOOD.replace("flush_period_s = 1.0", "flush_period_s = \"fast\"")).unwrap();
+    let (_, key, message) = invalid_key(m.section::<LoggerSection>("logger").unwrap_err());
+    assert_eq!(key, "logger.flush_period_s");
+    assert!(message.contains("invalid type"), "{message}");
+}
+
+#[test]
+fn a_missing_key_is_reported_at_its_section() {
+    let m = mission(&GOOD.replace("flush_period_s = 1.0", "")).unwrap();
+    let (_, key, message) = invalid_key(m.section::<LoggerSection>("logger").unwrap_err());
+    assert_eq!(key, "logger");
+    assert!(
+        message.contains("missing field `flush_period_s`"),
+        "{message}"
+    );
+}
+
+#[test]
+fn an_unknown_enum_value_is_rejected() {
+    let m = mission(&GOOD.replace("\"lockstep\"", "\"lock_step\"")).unwrap();
+    let (_, key, message) = invalid_key(m.clock().unwrap_err());
+    assert_eq!(key, "clock.mode");
+    assert!(
+        message.contains("realtime") && message.contains("lockstep"),
+        "{message}"
+    );
+}
+
+#[test]
+fn out_of_range_values_are_rejected_by_validation() {
+    let m = mission(&GOOD.replace(
+        "mode = \"lockstep\"",
+        "mode = \"lockstep\"\nperiod_s = -1.0",
+    ))
+    .unwrap();
+    let (_, key, _) = invalid_key(m.clock().unwrap_err());
+    assert_eq!(key, "clock.period_s");
+}
+
+#[test]
+fn an_unknown_section_is_rejected() {
+    let err = mission(&format!("{GOOD}\n[loger]\ndir = \"x\"\n")).unwrap_err();
+    match err {
+        ConfigError::UnknownSection {
+            path,
+            section,
+            known,
+        } => {
+            assert_eq!(path, PathBuf::from("/cfg/mission.toml"));
+            assert_eq!(section, "loger");
+            assert!(known.contains("logger"));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_missing_section_is_named() {
+    let m = mission("[bus]\nprefix = \"x\"\n").unwrap();
+    match m.section::<LoggerSection>("logger").unwrap_err() {
+        ConfigError::MissingSection { section, .. } => assert_eq!(section, "logger"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let err = MissionFile::load("/nonexistent/dir/mission.toml").unwrap_err();
+    assert!(matches!(err, ConfigError::Read { .. }), "{err:?}");
+    assert!(
+        err.to_string().contains("/nonexistent/dir/mission.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_syntax_error_is_reported_with_its_line() {
+    let err = mission("[bus]\nprefix = \"x\"\nbroken = \n").unwrap_err();
+    match &err {
+        ConfigError::Syntax { path, message } => {
+            assert_eq!(path, &PathBuf::from("/cfg/mission.toml"));
+            assert!(message.contains("line 3"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_checked_in_configs_are_valid() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    let m = MissionFile::load(root.join("default.toml")).unwrap();
+    let bus = m.bus().unwrap();
+    m.clock().unwrap();
+    let cfg = bus
+        .iceoryx2_config
+        .expect("default.toml names the iceoryx2 config");
+    assert!(cfg.exists(), "{}", cfg.display());
+}
