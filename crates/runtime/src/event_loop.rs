@@ -3,7 +3,6 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use shared_types::WireMessage;
 
@@ -12,19 +11,22 @@ use crate::loop_stats::LoopStats;
 use crate::shutdown::Shutdown;
 use crate::subscriber::Subscriber;
 
+/// The wake-up listener of a subscriber (iceoryx2's, over shared memory).
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+
 /// How often the loop looks at the shutdown flag when nothing else wakes it.
 pub const SHUTDOWN_POLL: Duration = Duration::from_millis(50);
 
 /// Something that wakes an event loop: a subscriber's listener.
 pub trait Wakeable {
     /// The listener to attach.
-    fn wake_listener(&self) -> &Listener<ipc::Service>;
+    fn wake_listener(&self) -> &Listener;
     /// Consumes pending wake-up events after a wake.
     fn consume(&self);
 }
 
 impl<T: WireMessage> Wakeable for Subscriber<T> {
-    fn wake_listener(&self) -> &Listener<ipc::Service> {
+    fn wake_listener(&self) -> &Listener {
         self.listener()
     }
 
@@ -48,6 +50,11 @@ impl<'a> Input<'a> {
             source: subscriber,
             deadline: subscriber.topic().info.deadline,
         }
+    }
+
+    /// Any wake source with a deadline (`None`: wake on data only).
+    pub fn new(source: &'a dyn Wakeable, deadline: Option<Duration>) -> Self {
+        Self { source, deadline }
     }
 
     /// Overrides the deadline (`None`: wake on data only).

@@ -32,6 +32,11 @@ impl HealthReporter {
         })
     }
 
+    /// Reports sent so far.
+    pub fn sent(&self) -> u64 {
+        self.publisher.sent()
+    }
+
     /// Publishes now if a report period has passed since the last one.
     pub fn maybe_report(
         &mut self,

@@ -31,7 +31,8 @@ mod subscriber;
 
 pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
 pub use cli::ProcessArgs;
-pub use clock::monotonic_ns;
+pub use clock::{monotonic_ns, realtime_ns};
+pub use error::{BusError, LoopError, ReceiveError, SendError, ShutdownError};
 pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};
 pub use logging::init_logging;

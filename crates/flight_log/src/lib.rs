@@ -1,0 +1,34 @@
+//! The latent-flight log format, written by the logger (and later by data collection) and
+//! read by `logger info`, training and analysis. No IPC here: plain values in, files out.
+//!
+//! A log is one `.mcap` file per run: one channel per topic of [`shared_types::topics`]
+//! (topic = service name, `json` messages, a `jsonschema` schema generated from the wire
+//! struct's field table), log time = receive time (`CLOCK_REALTIME` ns, so Foxglove shows
+//! wall time), publish time = the message's `header.stamp_ns`, zstd chunks, and a `run`
+//! metadata record (config, seed, `git describe`, ...). Payload positions are also written
+//! as Foxglove's well-known `foxglove.Point2` on a derived channel, for a ready plot panel.
+//!
+//! Main types: [`LogWriter`], [`LogSummary`] (what `mcap info` shows) and [`read_log`].
+#![warn(missing_docs)]
+
+mod error;
+mod reader;
+mod writer;
+
+pub use error::LogError;
+pub use reader::{read_log, ChannelSummary, LogMessage, LogSummary};
+pub use writer::{ChannelId, LogWriter, RunMetadata, POINT2_SCHEMA};
+
+/// Name of the metadata record that describes the run.
+pub const RUN_METADATA: &str = "run";
+
+/// mcap schema name of a wire type: `latent_flight::PayloadObservation::v1` becomes
+/// `latent_flight.PayloadObservation` (dotted, as Foxglove expects; the version stays in the
+/// schema's title).
+pub fn schema_name(type_name: &str) -> String {
+    let mut parts: Vec<&str> = type_name.split("::").collect();
+    if parts.len() > 2 && parts.last().is_some_and(|v| v.starts_with('v')) {
+        parts.pop();
+    }
+    parts.join(".")
+}

@@ -1,0 +1,199 @@
+//! [`LogWriter`]: one mcap file per run, one JSON channel per topic.
+
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::BufWriter;
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+
+use shared_types::{TopicInfo, WireMessage};
+
+use crate::error::LogError;
+use crate::schema_name;
+
+/// JSON Schema of Foxglove's well-known `foxglove.Point2`.
+pub const POINT2_SCHEMA: &str = r#"{"type":"object","title":"foxglove.Point2","description":"A point representing a position in 2D space","properties":{"x":{"type":"number","description":"x coordinate position"},"y":{"type":"number","description":"y coordinate position"}}}"#;
+
+/// Key-value pairs of a metadata record.
+pub type RunMetadata = BTreeMap<String, String>;
+
+/// A channel of an open log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChannelId(u16);
+
+/// Writes a flight log. Messages are rendered to JSON into a reused buffer, so a write does
+/// not allocate once the buffer has grown to the largest message.
+pub struct LogWriter {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    json: String,
+    messages: u64,
+}
+
+impl std::fmt::Debug for LogWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogWriter")
+            .field("path", &self.path)
+            .field("messages", &self.messages)
+            .finish()
+    }
+}
+
+impl LogWriter {
+    /// Creates `path` (owner-only permissions; the directory must exist) with zstd chunks at
+    /// `compression_level`.
+    pub fn create(path: &Path, compression_level: u32) -> Result<Self, LogError> {
+        let file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(path)
+            .map_err(|source| LogError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        let writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(compression_level)
+            .profile("")
+            .library(concat!("latent-flight ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|source| LogError::Mcap {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+            json: String::with_capacity(4096),
+            messages: 0,
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Messages written so far.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> LogError {
+        LogError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Adds the channel of `topic`, whose messages are `T`, with `T`'s JSON Schema.
+    pub fn add_topic<T: WireMessage>(&mut self, topic: &TopicInfo) -> Result<ChannelId, LogError> {
+        let schema = T::json_schema();
+        let mut meta = BTreeMap::new();
+        meta.insert("type_name".to_owned(), T::TYPE_NAME.to_owned());
+        meta.insert("rate_hz".to_owned(), topic.rate_hz.to_string());
+        self.add_channel(&schema_name(T::TYPE_NAME), &schema, topic.name, &meta)
+    }
+
+    /// Adds a `foxglove.Point2` channel named `topic`.
+    pub fn add_point2_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_channel("foxglove.Point2", POINT2_SCHEMA, topic, &BTreeMap::new())
+    }
+
+    fn add_channel(
+        &mut self,
+        schema_name: &str,
+        schema: &str,
+        topic: &str,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<ChannelId, LogError> {
+        let schema_id = self
+            .writer
+            .add_schema(schema_name, "jsonschema", schema.as_bytes())
+            .map_err(|e| self.mcap_err(e))?;
+        let id = self
+            .writer
+            .add_channel(schema_id, topic, "json", meta)
+            .map_err(|e| self.mcap_err(e))?;
+        Ok(ChannelId(id))
+    }
+
+    /// Writes a metadata record.
+    pub fn write_metadata(&mut self, name: &str, entries: &RunMetadata) -> Result<(), LogError> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_owned(),
+                metadata: entries.clone(),
+            })
+            .map_err(|e| self.mcap_err(e))
+    }
+
+    /// Writes `msg` on `channel`: publish time = `header.stamp_ns`, sequence = `header.seq`.
+    pub fn write<T: WireMessage>(
+        &mut self,
+        channel: ChannelId,
+        msg: &T,
+        log_time_ns: u64,
+    ) -> Result<(), LogError> {
+        self.json.clear();
+        msg.write_json(&mut self.json);
+        let header = msg.header();
+        self.write_raw(channel, header.seq as u32, log_time_ns, header.stamp_ns)
+    }
+
+    /// Writes a `foxglove.Point2` message.
+    pub fn write_point2(
+        &mut self,
+        channel: ChannelId,
+        x: f32,
+        y: f32,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), LogError> {
+        use shared_types::WireField;
+        self.json.clear();
+        self.json.push_str("{\"x\":");
+        x.write_json(&mut self.json);
+        self.json.push_str(",\"y\":");
+        y.write_json(&mut self.json);
+        self.json.push('}');
+        self.write_raw(channel, sequence, log_time_ns, publish_time_ns)
+    }
+
+    fn write_raw(
+        &mut self,
+        channel: ChannelId,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), LogError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.0,
+            sequence,
+            log_time,
+            publish_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, self.json.as_bytes())
+            .map_err(|source| LogError::Mcap {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Closes the current chunk and flushes it to the file: everything written so far
+    /// survives a crash of the process.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        self.writer.flush().map_err(|e| self.mcap_err(e))
+    }
+
+    /// Writes the summary and index and closes the file; returns the messages written.
+    pub fn finish(mut self) -> Result<u64, LogError> {
+        self.writer.finish().map_err(|e| self.mcap_err(e))?;
+        Ok(self.messages)
+    }
+}

@@ -1,0 +1,81 @@
+//! `logger`: records every topic of the run into one mcap file. `logger info FILE` prints a
+//! log's channels, message counts and time span.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+mod run;
+mod sink;
+
+#[derive(Debug, Parser)]
+#[command(about = "Record every latent-flight topic into an mcap file")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    process: runtime::ProcessArgs,
+    /// Log file to create (default: `[logger] dir` / run-<time>-<prefix>.mcap).
+    #[arg(long)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print a log's channels, message counts per channel and time span.
+    Info {
+        /// The .mcap file.
+        file: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    runtime::init_logging();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::Info { file }) => info(file),
+        None => start(&cli),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn info(file: &std::path::Path) -> anyhow::Result<ExitCode> {
+    let summary = flight_log::read_log(file, |_| {})?;
+    print!("{summary}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
+    let (mission, bus_cfg) = cli.process.load()?;
+    let cfg = run::LoggerConfig::from_mission(&mission)?;
+    let shutdown = runtime::Shutdown::install()?;
+    let bus = runtime::Bus::open(&bus_cfg, "logger")
+        .with_context(|| format!("opening the bus with prefix {:?}", bus_cfg.prefix))?;
+    let output = match &cli.output {
+        Some(p) => p.clone(),
+        None => cfg.dir.join(format!(
+            "run-{}-{}.mcap",
+            runtime::realtime_ns() / 1_000_000_000,
+            bus_cfg.prefix.trim_end_matches('_')
+        )),
+    };
+    let code = run::run(&cfg, &mission, &bus, &shutdown, &output)?;
+    drop(bus);
+    // The logger is the last process of a run to stop: leave no iceoryx2 file behind.
+    match runtime::close_domain(&bus_cfg) {
+        Ok(runtime::DomainClose::Closed { .. }) => {}
+        Ok(runtime::DomainClose::InUse(alive)) => {
+            tracing::info!(?alive, "other processes still on the bus; domain left open")
+        }
+        Err(e) => tracing::warn!("closing the bus domain: {e}"),
+    }
+    Ok(code)
+}

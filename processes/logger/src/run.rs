@@ -1,0 +1,166 @@
+//! The logger's loop: drain every topic into the log as it arrives, flush on a period,
+//! finish the file on shutdown.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use flight_log::{LogWriter, RunMetadata, RUN_METADATA};
+use runtime::config::MissionFile;
+use runtime::{Bus, EventLoop, Flow, HealthReporter, Input, LoopStats, Shutdown, Wake};
+use serde::Deserialize;
+use shared_types::topics::visit_topics;
+use shared_types::ProcessState;
+
+use crate::sink::SinkBuilder;
+
+/// The `[logger]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoggerConfig {
+    /// Directory for logs, relative to the mission file.
+    pub dir: PathBuf,
+    /// Longest time between flushes.
+    pub flush_period_s: f64,
+    /// zstd level of the chunks.
+    #[serde(default = "default_compression_level")]
+    pub compression_level: u32,
+}
+
+fn default_compression_level() -> u32 {
+    3
+}
+
+impl LoggerConfig {
+    /// Reads and checks `[logger]`; `dir` is resolved against the mission file.
+    pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        let mut cfg: LoggerConfig = mission.section("logger")?;
+        cfg.dir = mission.resolve(&cfg.dir);
+        if !(cfg.flush_period_s > 0.0 && cfg.flush_period_s <= 60.0) {
+            return Err(mission
+                .invalid("logger.flush_period_s", "must be in (0, 60] seconds")
+                .into());
+        }
+        if !(1..=19).contains(&cfg.compression_level) {
+            return Err(mission
+                .invalid("logger.compression_level", "zstd levels are 1..=19")
+                .into());
+        }
+        Ok(cfg)
+    }
+}
+
+fn git_describe(dir: &Path) -> String {
+    std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--tags"])
+        .current_dir(dir)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_else(|| "unknown".to_owned())
+}
+
+fn run_metadata(mission: &MissionFile, bus: &Bus) -> anyhow::Result<RunMetadata> {
+    let launch = mission.launch()?;
+    let mut meta = RunMetadata::new();
+    meta.insert("config_path".into(), mission.path().display().to_string());
+    meta.insert("config".into(), mission.text().to_owned());
+    meta.insert("seed".into(), launch.seed.to_string());
+    meta.insert("prefix".into(), bus.prefix());
+    let dir = mission.path().parent().unwrap_or(Path::new("."));
+    meta.insert("git_describe".into(), git_describe(dir));
+    meta.insert(
+        "start_realtime_ns".into(),
+        runtime::realtime_ns().to_string(),
+    );
+    meta.insert(
+        "start_monotonic_ns".into(),
+        runtime::monotonic_ns().to_string(),
+    );
+    meta.insert("logger_pid".into(), std::process::id().to_string());
+    Ok(meta)
+}
+
+/// Records until shutdown; the file is finished (summary, index, footer) on the way out,
+/// also after an error, so nothing already recorded is lost.
+pub fn run(
+    cfg: &LoggerConfig,
+    mission: &MissionFile,
+    bus: &Bus,
+    shutdown: &Shutdown,
+    output: &Path,
+) -> anyhow::Result<ExitCode> {
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating log directory {}", dir.display()))?;
+    }
+    let mut log = LogWriter::create(output, cfg.compression_level)?;
+    log.write_metadata(RUN_METADATA, &run_metadata(mission, bus)?)?;
+    let mut builder = SinkBuilder {
+        bus,
+        log: &mut log,
+        sinks: Vec::new(),
+        error: None,
+    };
+    visit_topics(&mut builder);
+    if let Some(e) = builder.error.take() {
+        return Err(e);
+    }
+    let sinks = std::mem::take(&mut builder.sinks);
+    log.flush()?;
+    let mut health = HealthReporter::new(bus, "logger")?;
+    let mut stats = LoopStats::default();
+    health.report(&mut stats, ProcessState::Running, 0)?;
+    tracing::info!(path = %output.display(), topics = sinks.len(), "recording");
+
+    let mut failure: Option<anyhow::Error> = None;
+    let mut event_loop = EventLoop::new();
+    for sink in &sinks {
+        event_loop = event_loop.input(Input::new(sink.as_ref(), None));
+    }
+    event_loop
+        .interval(Duration::from_secs_f64(cfg.flush_period_s))
+        .run(shutdown, &mut stats, |wake, stats| {
+            let result = match wake {
+                Wake::Data(i) => sinks[i].drain(&mut log).map(|_| ()).map_err(Into::into),
+                Wake::Tick => (|| -> anyhow::Result<()> {
+                    // Drain everything first, so a flush covers all that arrived.
+                    for sink in &sinks {
+                        sink.drain(&mut log)?;
+                    }
+                    log.flush()?;
+                    stats.dropped_messages = sinks.iter().map(|s| s.lost()).sum();
+                    health.maybe_report(stats, ProcessState::Running, 0)?;
+                    Ok(())
+                })(),
+                Wake::MissedDeadline(_) => Ok(()),
+            };
+            match result {
+                Ok(()) => Flow::Continue,
+                Err(e) => {
+                    failure = Some(e);
+                    Flow::Stop
+                }
+            }
+        })?;
+
+    for sink in &sinks {
+        if let Err(e) = sink.drain(&mut log) {
+            tracing::warn!(topic = sink.topic(), "final drain: {e}");
+        }
+    }
+    let lost: u64 = sinks.iter().map(|s| s.lost()).sum();
+    let path = log.path().to_path_buf();
+    let messages = log.finish()?;
+    stats.dropped_messages = lost;
+    let _ = health.report(&mut stats, ProcessState::Stopping, 0);
+    tracing::info!(path = %path.display(), messages, lost, "log finished");
+    println!("log: {}", path.display());
+    match failure {
+        Some(e) => Err(e.context(format!("recording {}", path.display()))),
+        None => Ok(ExitCode::SUCCESS),
+    }
+}

@@ -1,0 +1,115 @@
+//! [`TopicSink`]: one topic's subscriber and its channel(s) in the log.
+
+use std::any::Any;
+
+use flight_log::{ChannelId, LogError, LogWriter};
+use runtime::event_loop::Wakeable;
+use runtime::{BusError, ReceiveError, Subscriber};
+use shared_types::topics::MAX_SUBSCRIBER_BUFFER;
+use shared_types::{PayloadObservation, Topic, TopicVisitor, WireMessage};
+
+/// Draining a subscriber into the log failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// Receiving failed.
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+    /// Writing failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+}
+
+/// One topic as the logger records it.
+pub trait TopicSink: Wakeable {
+    /// Writes every buffered message; returns how many.
+    fn drain(&self, log: &mut LogWriter) -> Result<usize, SinkError>;
+    /// Messages lost before the logger could read them.
+    fn lost(&self) -> u64;
+    /// The topic's service name.
+    fn topic(&self) -> &'static str;
+}
+
+struct Sink<T: WireMessage> {
+    subscriber: Subscriber<T>,
+    channel: ChannelId,
+    // Payload position as foxglove.Point2, for Foxglove's ready-made plot panel.
+    point2: Option<ChannelId>,
+}
+
+impl<T: WireMessage> Wakeable for Sink<T> {
+    fn wake_listener(&self) -> &runtime::event_loop::Listener {
+        self.subscriber.wake_listener()
+    }
+
+    fn consume(&self) {
+        self.subscriber.consume();
+    }
+}
+
+impl<T: WireMessage> TopicSink for Sink<T> {
+    fn drain(&self, log: &mut LogWriter) -> Result<usize, SinkError> {
+        let mut n = 0;
+        while let Some(msg) = self.subscriber.receive()? {
+            let now = runtime::realtime_ns();
+            log.write(self.channel, &msg, now)?;
+            if let (Some(ch), Some(obs)) = (
+                self.point2,
+                (&msg as &dyn Any).downcast_ref::<PayloadObservation>(),
+            ) {
+                let h = obs.header;
+                log.write_point2(ch, obs.u_px, obs.v_px, h.seq as u32, now, h.stamp_ns)?;
+            }
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    fn lost(&self) -> u64 {
+        self.subscriber.stats().lost
+    }
+
+    fn topic(&self) -> &'static str {
+        self.subscriber.topic().info.name
+    }
+}
+
+/// Builds a sink for every topic of the table.
+pub struct SinkBuilder<'a> {
+    pub bus: &'a runtime::Bus,
+    pub log: &'a mut LogWriter,
+    pub sinks: Vec<Box<dyn TopicSink>>,
+    pub error: Option<anyhow::Error>,
+}
+
+impl TopicVisitor for SinkBuilder<'_> {
+    fn visit<T: WireMessage>(&mut self, topic: Topic<T>) {
+        if self.error.is_some() {
+            return;
+        }
+        let result = (|| -> anyhow::Result<Box<dyn TopicSink>> {
+            // The whole buffer the topic allows: the logger is the slowest reader.
+            let subscriber = self
+                .bus
+                .subscriber(topic, MAX_SUBSCRIBER_BUFFER)
+                .map_err(|e: BusError| anyhow::anyhow!(e))?;
+            let channel = self.log.add_topic::<T>(&topic.info)?;
+            let point2 = if T::TYPE_NAME == PayloadObservation::TYPE_NAME {
+                Some(
+                    self.log
+                        .add_point2_channel(&format!("{}/point2", topic.info.name))?,
+                )
+            } else {
+                None
+            };
+            Ok(Box::new(Sink {
+                subscriber,
+                channel,
+                point2,
+            }))
+        })();
+        match result {
+            Ok(sink) => self.sinks.push(sink),
+            Err(e) => self.error = Some(e),
+        }
+    }
+}
