@@ -186,3 +186,40 @@ pub fn wait_for_line(
     }
     None
 }
+
+/// A directory removed with everything in it when dropped.
+#[derive(Debug)]
+pub struct TempDir(PathBuf);
+
+impl TempDir {
+    /// Creates a fresh directory under the system temp dir.
+    pub fn new(tag: &str) -> std::io::Result<Self> {
+        let dir = std::env::temp_dir().join(unique_prefix(tag));
+        std::fs::create_dir_all(&dir)?;
+        Ok(Self(dir))
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Writes a mission file into `dir` whose `[bus]` uses the workspace's iceoryx2 config, with
+/// `extra` appended (the sections a test needs); returns its path.
+pub fn write_mission(dir: &Path, prefix: &str, extra: &str) -> std::io::Result<PathBuf> {
+    let iox = workspace_root().join("config/iceoryx2.toml");
+    let text = format!(
+        "[launch]\nprocesses = []\nseed = 7\n\n[bus]\nprefix = \"{prefix}\"\niceoryx2_config = \"{}\"\n\n{extra}\n",
+        iox.display()
+    );
+    let path = dir.join("mission.toml");
+    std::fs::write(&path, text)?;
+    Ok(path)
+}

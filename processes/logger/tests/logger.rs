@@ -1,0 +1,234 @@
+//! The real logger binary records what real publishers send; its file is read back with
+//! the mcap crate.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use harness::{unique_prefix, wait_for_no_leftovers, write_mission, ChildGuard, TempDir};
+use runtime::{close_domain, Bus, BusConfig, DomainClose};
+use shared_types::topics::{HEALTH, PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
+use shared_types::{PayloadObservation, VelocityCommand};
+
+const LOGGER: &str = env!("CARGO_BIN_EXE_logger");
+
+fn start_logger(dir: &Path, prefix: &str, flush_period_s: f64) -> (ChildGuard, PathBuf) {
+    let mission = write_mission(
+        dir,
+        prefix,
+        &format!("[logger]\ndir = \"logs\"\nflush_period_s = {flush_period_s}\n"),
+    )
+    .unwrap();
+    let output = dir.join("run.mcap");
+    let mut cmd = Command::new(LOGGER);
+    cmd.arg("--config")
+        .arg(&mission)
+        .arg("--output")
+        .arg(&output);
+    (ChildGuard::spawn("logger", &mut cmd).unwrap(), output)
+}
+
+/// Publishes `n` observations and `n / 2` commands once the logger has subscribed.
+fn publish(prefix: &str, n: u64) {
+    let bus = Bus::open(&BusConfig::with_prefix(prefix), "test_publisher").unwrap();
+    let mut obs = bus.publisher(PAYLOAD_OBSERVATION).unwrap();
+    let mut cmd = bus.publisher(VELOCITY_COMMAND).unwrap();
+    assert!(
+        obs.wait_for_subscribers(1, Duration::from_secs(20)),
+        "logger never subscribed"
+    );
+    assert!(cmd.wait_for_subscribers(1, Duration::from_secs(5)));
+    for i in 0..n {
+        let mut o = PayloadObservation {
+            u_px: 100.0 + i as f32,
+            v_px: 240.0,
+            area_px: 350.0,
+            ..Default::default()
+        };
+        o.header.step = i;
+        o.header.stamp_ns = 1_000 + i;
+        obs.send(o).unwrap();
+        if i % 2 == 0 {
+            let mut c = VelocityCommand {
+                vx: 0.5,
+                ..Default::default()
+            };
+            c.header.step = i;
+            cmd.send(c).unwrap();
+        }
+        // About 1.5 kHz in all, six times the pipeline's own message rate; a burst of
+        // thousands back to back may overflow the logger's buffer, which it then reports
+        // as drops in its health (the publisher is never blocked).
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+fn assert_domain_closes(prefix: &str) {
+    let closed = close_domain(&BusConfig::with_prefix(prefix)).unwrap();
+    assert!(matches!(closed, DomainClose::Closed { .. }), "{closed:?}");
+    let left = wait_for_no_leftovers(prefix, Duration::from_secs(2));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn the_log_read_back_holds_exactly_what_was_published() {
+    let tmp = TempDir::new("logger").unwrap();
+    let prefix = unique_prefix("logger");
+    let (mut logger, output) = start_logger(tmp.path(), &prefix, 1.0);
+    publish(&prefix, 1000);
+    std::thread::sleep(Duration::from_millis(300));
+    logger.signal(libc::SIGINT);
+    let status = logger
+        .wait_timeout(Duration::from_secs(5))
+        .expect("logger did not stop");
+    assert!(status.success(), "{status:?}");
+
+    let mut steps = Vec::new();
+    let mut logger_dropped = None;
+    let summary = flight_log::read_log(&output, |m| {
+        if m.topic == HEALTH.info.name {
+            let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
+            if v["process"] == "logger" {
+                logger_dropped = v["dropped_messages"].as_u64();
+            }
+        }
+        if m.topic == PAYLOAD_OBSERVATION.info.name {
+            let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
+            let step = v["header"]["step"].as_u64().unwrap();
+            assert_eq!(m.publish_time_ns, 1_000 + step);
+            assert_eq!(v["u_px"].as_f64().unwrap(), 100.0 + step as f64);
+            steps.push(step);
+        }
+    })
+    .unwrap();
+    assert!(summary.complete, "{summary}");
+    assert_eq!(
+        summary.count(PAYLOAD_OBSERVATION.info.name),
+        1000,
+        "{summary}"
+    );
+    assert_eq!(summary.count(VELOCITY_COMMAND.info.name), 500, "{summary}");
+    let point2 = format!("{}/point2", PAYLOAD_OBSERVATION.info.name);
+    assert_eq!(summary.count(&point2), 1000);
+    assert!(
+        summary.count(HEALTH.info.name) >= 2,
+        "the logger reports its own health"
+    );
+    assert_eq!(steps, (0..1000).collect::<Vec<_>>());
+    assert_eq!(
+        logger_dropped,
+        Some(0),
+        "the logger's last health report counts no drops"
+    );
+    let channel = summary.channels.iter().find(|c| c.topic == point2).unwrap();
+    assert_eq!(channel.schema, "foxglove.Point2");
+    let run = &summary.metadata["run"];
+    assert_eq!(run["seed"], "7");
+    assert_eq!(run["prefix"], prefix);
+    assert!(run["config"].contains("[logger]"));
+    assert!(!run["git_describe"].is_empty());
+    // The logger, last on the bus, closed the domain on its way out.
+    assert!(wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
+
+    // `logger info` shows the same counts.
+    let info = Command::new(LOGGER)
+        .arg("info")
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert!(info.status.success());
+    let text = String::from_utf8(info.stdout).unwrap();
+    let line = text
+        .lines()
+        .find(|l| {
+            l.trim_start()
+                .starts_with("latent_flight/velocity_command ")
+        })
+        .unwrap();
+    assert!(line.contains(" 500 msgs"), "{text}");
+    assert!(text.contains("complete: yes"), "{text}");
+}
+
+#[test]
+fn a_sigkilled_logger_leaves_a_file_readable_up_to_its_last_flush() {
+    let tmp = TempDir::new("logger_kill").unwrap();
+    let prefix = unique_prefix("logger_kill");
+    let (mut logger, output) = start_logger(tmp.path(), &prefix, 0.2);
+    publish(&prefix, 200);
+    // Several flush periods pass after the last message: all of it is on disk.
+    std::thread::sleep(Duration::from_millis(1000));
+    logger.kill();
+
+    let summary = flight_log::read_log(&output, |_| {}).unwrap();
+    assert!(
+        !summary.complete,
+        "a killed writer cannot have written the footer"
+    );
+    assert_eq!(
+        summary.count(PAYLOAD_OBSERVATION.info.name),
+        200,
+        "{summary}"
+    );
+    assert_eq!(summary.count(VELOCITY_COMMAND.info.name), 100, "{summary}");
+    let info = Command::new(LOGGER)
+        .arg("info")
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert!(info.status.success());
+    assert!(String::from_utf8_lossy(&info.stdout).contains("complete: no"));
+
+    // The dead logger's node is cleaned up with the domain.
+    assert_domain_closes(&prefix);
+}
+
+#[test]
+fn logger_info_on_a_file_that_is_not_mcap_names_the_file() {
+    let tmp = TempDir::new("logger_bad").unwrap();
+    let bad = tmp.path().join("notes.mcap");
+    std::fs::write(&bad, "not a log").unwrap();
+    let out = Command::new(LOGGER).arg("info").arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("notes.mcap") && err.contains("not an mcap file"),
+        "{err}"
+    );
+
+    let missing = tmp.path().join("missing.mcap");
+    let out = Command::new(LOGGER)
+        .arg("info")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.mcap"));
+}
+
+#[test]
+fn a_bad_config_stops_the_logger_with_an_error_naming_file_and_key() {
+    let tmp = TempDir::new("logger_cfg").unwrap();
+    let prefix = unique_prefix("logger_cfg");
+    let mission = write_mission(
+        tmp.path(),
+        &prefix,
+        "[logger]\ndir = \"logs\"\nflush_period_s = 1.0\nflush_every = 3\n",
+    )
+    .unwrap();
+    let out = Command::new(LOGGER)
+        .arg("--config")
+        .arg(&mission)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("mission.toml") && err.contains("logger.flush_every"),
+        "{err}"
+    );
+    assert!(
+        !tmp.path().join("logs").exists(),
+        "no log is started on a bad config"
+    );
+}
