@@ -1,0 +1,173 @@
+#!/usr/bin/env bash
+# Starts the process set a mission file names, on a bus prefix of its own, and records the
+# run into one mcap log.
+#
+#   scripts/launch.sh [--config FILE] [--duration S] [--no-build]
+#
+# The logger starts first (so it sees everything), then `[launch] processes` in order. The run
+# ends after `--duration` / `[launch] duration_s`, when every other process has exited, or on
+# Ctrl-C / SIGTERM, which are forwarded to every process. The other processes are stopped
+# first, the logger last, so the log holds everything and is finished. Prints `log: PATH`
+# and the log's summary; exits non-zero if any process failed.
+#
+# Environment: LF_BIN_DIR (binaries to run; default target/release, built here unless
+# --no-build).
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+config="$root/config/default.toml"
+duration=""
+build=1
+
+usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --config) config=${2:?--config needs a file}; shift 2 ;;
+        --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
+        --no-build) build=0; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
+    esac
+done
+
+[ -f "$config" ] || { echo "launch.sh: config $config: no such file" >&2; exit 2; }
+config=$(cd "$(dirname "$config")" && pwd)/$(basename "$config")
+
+if [ -n "$duration" ] && ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    echo "launch.sh: --duration '$duration' is not a number of seconds" >&2
+    exit 2
+fi
+
+bindir=${LF_BIN_DIR:-$root/target/release}
+if [ "$build" = 1 ]; then
+    echo "launch.sh: building (cargo build --release)..." >&2
+    (cd "$root" && cargo build --release --workspace --bins --quiet)
+fi
+
+# The mission's [launch] and [bus] keys, read with Python's standard TOML parser; the
+# processes themselves validate everything else.
+mapfile -t settings < <(python3 - "$config" <<'EOF'
+import sys, tomllib, pathlib
+path = pathlib.Path(sys.argv[1])
+try:
+    cfg = tomllib.loads(path.read_text())
+except (OSError, tomllib.TOMLDecodeError) as e:
+    sys.exit(f"launch.sh: config {path}: {e}")
+launch, bus, logger = cfg.get("launch"), cfg.get("bus"), cfg.get("logger")
+if not isinstance(launch, dict) or not isinstance(launch.get("processes"), list):
+    sys.exit(f"launch.sh: config {path}: key `launch.processes` (a list of process names) is missing")
+if not isinstance(bus, dict) or not isinstance(bus.get("prefix"), str):
+    sys.exit(f"launch.sh: config {path}: key `bus.prefix` is missing")
+if not isinstance(logger, dict) or not isinstance(logger.get("dir"), str):
+    sys.exit(f"launch.sh: config {path}: key `logger.dir` is missing")
+print(bus["prefix"])
+print((path.parent / logger["dir"]).resolve())
+print(launch.get("duration_s", ""))
+print(" ".join(p for p in launch["processes"] if p != "logger"))
+EOF
+) || exit 2
+[ "${#settings[@]}" -eq 4 ] || { echo "launch.sh: could not read $config" >&2; exit 2; }
+base_prefix=${settings[0]}
+logdir=${settings[1]}
+[ -n "$duration" ] || duration=${settings[2]}
+read -r -a processes <<< "${settings[3]}"
+
+for p in logger "${processes[@]}"; do
+    [ -x "$bindir/$p" ] || { echo "launch.sh: process '$p' is not built in $bindir" >&2; exit 2; }
+done
+
+run_id="$(date +%Y%m%d_%H%M%S)_$$"
+prefix="${base_prefix}${run_id}_"
+mkdir -p "$logdir"
+log="$logdir/run-$run_id.mcap"
+
+names=()
+pids=()
+start() {
+    local name=$1; shift
+    if [ "$name" = logger ]; then
+        # Its own `log:` line would repeat ours.
+        "$bindir/$name" --config "$config" --prefix "$prefix" "$@" >&2 &
+    else
+        "$bindir/$name" --config "$config" --prefix "$prefix" "$@" &
+    fi
+    names+=("$name")
+    pids+=($!)
+}
+
+stopping=0
+on_signal() { stopping=1; }
+trap on_signal INT TERM
+
+start logger --output "$log"
+logger_pid=${pids[0]}
+# The logger subscribes before it creates the file's first chunk; wait for the file.
+for _ in $(seq 1 200); do
+    [ -s "$log" ] && break
+    kill -0 "$logger_pid" 2>/dev/null || break
+    sleep 0.05
+done
+for p in "${processes[@]}"; do
+    start "$p"
+done
+echo "launch.sh: run $run_id: ${names[*]} (prefix $prefix)" >&2
+
+alive() { kill -0 "$1" 2>/dev/null; }
+others_alive() {
+    local i
+    for i in "${!pids[@]}"; do
+        [ "$i" -eq 0 ] && continue
+        alive "${pids[$i]}" && return 0
+    done
+    return 1
+}
+
+start_s=$SECONDS
+deadline_ms=""
+[ -n "$duration" ] && deadline_ms=$(python3 -c "print(int(float('$duration') * 1000))")
+start_ms=$(date +%s%3N)
+while [ "$stopping" = 0 ]; do
+    alive "$logger_pid" || break
+    [ "${#pids[@]}" -gt 1 ] && ! others_alive && break
+    if [ -n "$deadline_ms" ] && [ $(( $(date +%s%3N) - start_ms )) -ge "$deadline_ms" ]; then
+        break
+    fi
+    sleep 0.05
+done
+
+# Stop everything but the logger, then the logger, so the log sees the others' last words.
+stop() {
+    local pid=$1 waited=0
+    alive "$pid" || return 0
+    kill -INT "$pid" 2>/dev/null || true
+    while alive "$pid" && [ "$waited" -lt 100 ]; do sleep 0.05; waited=$((waited + 1)); done
+    if alive "$pid"; then
+        echo "launch.sh: pid $pid ignored SIGINT for 5 s; killing it" >&2
+        kill -KILL "$pid" 2>/dev/null || true
+    fi
+}
+for i in "${!pids[@]}"; do
+    [ "$i" -eq 0 ] || stop "${pids[$i]}"
+done
+stop "$logger_pid"
+
+failed=0
+for i in "${!pids[@]}"; do
+    status=0
+    wait "${pids[$i]}" || status=$?
+    if [ "$status" -ne 0 ]; then
+        echo "launch.sh: ${names[$i]} (pid ${pids[$i]}) exited with status $status" >&2
+        failed=1
+    fi
+done
+
+echo "launch.sh: run took $((SECONDS - start_s)) s" >&2
+if [ -f "$log" ]; then
+    "$bindir/logger" info "$log" >&2 || failed=1
+    echo "log: $log"
+else
+    echo "launch.sh: no log was written" >&2
+    failed=1
+fi
+exit "$failed"

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The one command that mirrors CI (.ci/run calls it): formatting, lints, a build of every
+# binary (the end-to-end tests spawn them), then every test with nextest.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+cargo build --workspace --bins --quiet
+cargo nextest run --workspace "$@"
