@@ -11,7 +11,9 @@ use harness::{bin, bin_dir, unique_prefix, wait_for_line, workspace_root, ChildG
 
 fn mission(dir: &Path, prefix: &str, probe_s: f64, duration: Option<f64>) -> PathBuf {
     let iox = workspace_root().join("config/iceoryx2.toml");
-    let duration = duration.map(|d| format!("duration_s = {d}\n")).unwrap_or_default();
+    let duration = duration
+        .map(|d| format!("duration_s = {d}\n"))
+        .unwrap_or_default();
     let text = format!(
         r#"[launch]
 processes = ["logger", "bus_probe"]
@@ -59,7 +61,10 @@ fn sent_counts(stdout: &str) -> BTreeMap<String, u64> {
 }
 
 fn log_path(stdout: &str) -> PathBuf {
-    let line = stdout.lines().find(|l| l.starts_with("log: ")).expect("no log: line");
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("log: "))
+        .expect("no log: line");
     PathBuf::from(line.trim_start_matches("log: "))
 }
 
@@ -76,7 +81,11 @@ fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
     let sent = sent_counts(&stdout);
     assert_eq!(sent.len(), 9, "{stdout}");
     let log = log_path(&stdout);
-    assert!(log.starts_with(tmp.path().join("logs")), "{}", log.display());
+    assert!(
+        log.starts_with(tmp.path().join("logs")),
+        "{}",
+        log.display()
+    );
     let summary = flight_log::read_log(&log, |_| {}).unwrap();
     assert!(summary.complete);
     for (topic, n) in &sent {
@@ -87,7 +96,10 @@ fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
             assert_eq!(summary.count(topic), *n, "{topic}: {summary}");
         }
     }
-    assert!(sent["latent_flight/payload_observation"] >= 40, "30 Hz for 1.5 s");
+    assert!(
+        sent["latent_flight/payload_observation"] >= 40,
+        "30 Hz for 1.5 s"
+    );
     assert_eq!(summary.metadata["run"]["seed"], "3");
     // Every iceoryx2 file of the run's prefix is gone.
     assert!(harness::wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
@@ -104,19 +116,26 @@ fn sigint_to_launch_stops_every_process_cleanly_and_finishes_the_log() {
     let logs = tmp.path().join("logs");
     let start = Instant::now();
     while std::fs::read_dir(&logs).map_or(true, |mut d| d.next().is_none()) {
-        assert!(start.elapsed() < Duration::from_secs(20), "the run never started");
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "the run never started"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(1000));
     let signalled = Instant::now();
     child.signal(libc::SIGINT);
-    let status = child.wait_timeout(Duration::from_secs(10)).expect("launch.sh hung");
+    let status = child
+        .wait_timeout(Duration::from_secs(10))
+        .expect("launch.sh hung");
     let took = signalled.elapsed();
     assert!(status.success(), "{status:?}");
     assert!(took < Duration::from_secs(3), "stopping took {took:?}");
-    let log = wait_for_line(&mut lines, Duration::from_secs(1), |l| l.starts_with("log: "))
-        .map(|l| PathBuf::from(l.trim_start_matches("log: ")))
-        .expect("no log: line");
+    let log = wait_for_line(&mut lines, Duration::from_secs(1), |l| {
+        l.starts_with("log: ")
+    })
+    .map(|l| PathBuf::from(l.trim_start_matches("log: ")))
+    .expect("no log: line");
     let summary = flight_log::read_log(&log, |_| {}).unwrap();
     assert!(summary.complete, "{summary}");
     assert!(summary.count("latent_flight/payload_observation") > 10);
