@@ -58,6 +58,18 @@ pub fn wait_for_no_leftovers(prefix: &str, timeout: Duration) -> Vec<PathBuf> {
     }
 }
 
+/// Closes the prefix's iceoryx2 domain (no node may be alive) and asserts that no file of it
+/// is left: every test that opens a bus ends with this.
+pub fn assert_domain_closes(prefix: &str) {
+    let cfg = runtime::BusConfig::with_prefix(prefix);
+    match runtime::close_domain(&cfg) {
+        Ok(runtime::DomainClose::Closed { .. }) => {}
+        other => panic!("domain {prefix} did not close: {other:?}"),
+    }
+    let left = wait_for_no_leftovers(prefix, Duration::from_secs(2));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
 /// The directory of the workspace's built binaries (next to the running test's `deps/`).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_default();

@@ -58,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         log.write(obs_ch, &obs, t)?;
         written += 1;
-        if k % 3 == 0 {
+        if k.is_multiple_of(3) {
             let mut m = DroneTelemetry {
                 battery_pct: 80.0,
                 height_m: 1.2,
@@ -68,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             log.write(tel_ch, &m, t)?;
             written += 1;
         }
-        if k % 7 == 0 {
+        if k.is_multiple_of(7) {
             let mut c = VelocityCommand {
                 vx: 0.3,
                 vy: -0.1,
@@ -100,11 +100,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             log.write(gt_ch, &SimGroundTruth::default(), t)?;
             written += 5;
         }
-        if k % 30 == 0 {
+        if k.is_multiple_of(30) {
             log.write(health_ch, &Health::default(), t)?;
             written += 1;
         }
-        if k % 30_000 == 0 {
+        if k.is_multiple_of(30_000) {
             log.flush()?;
         }
         k += 1;

@@ -83,7 +83,7 @@ fn main() -> anyhow::Result<ExitCode> {
         publisher(prefix, &args)?;
         return Ok(ExitCode::SUCCESS);
     }
-    if !(args.rate_hz > 0.0) || args.messages == 0 {
+    if !args.rate_hz.is_finite() || args.rate_hz <= 0.0 || args.messages == 0 {
         bail!("--rate-hz must be positive and --messages at least 1");
     }
     let prefix = format!("lfbench_{}_", std::process::id());

@@ -6,10 +6,8 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use harness::{unique_prefix, wait_for_line, wait_for_no_leftovers, ChildGuard};
-use runtime::{
-    close_domain, Bus, BusConfig, DomainClose, EventLoop, Flow, Input, LoopStats, Shutdown, Wake,
-};
+use harness::{assert_domain_closes, unique_prefix, wait_for_line, ChildGuard};
+use runtime::{Bus, BusConfig, EventLoop, Flow, Input, LoopStats, Shutdown, Wake};
 use shared_types::topics::PAYLOAD_OBSERVATION;
 use shared_types::PayloadObservation;
 
@@ -30,14 +28,6 @@ fn spawn_child(role: &str, prefix: &str, envs: &[(&str, String)]) -> ChildGuard 
         cmd.env(k, v);
     }
     ChildGuard::spawn(role, &mut cmd).unwrap()
-}
-
-/// Removes the domain's last files and asserts that nothing of the prefix is left.
-fn assert_domain_closes(prefix: &str) {
-    let closed = close_domain(&BusConfig::with_prefix(prefix)).unwrap();
-    assert!(matches!(closed, DomainClose::Closed { .. }), "{closed:?}");
-    let left = wait_for_no_leftovers(prefix, Duration::from_secs(2));
-    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 fn env_u64(key: &str, default: u64) -> u64 {

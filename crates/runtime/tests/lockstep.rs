@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use harness::unique_prefix;
 use runtime::lockstep::{await_step, Awaited};
-use runtime::{close_domain, Bus, BusConfig, DomainClose, Shutdown};
+use runtime::{Bus, BusConfig, Shutdown};
 use shared_types::topics::VELOCITY_COMMAND;
 use shared_types::VelocityCommand;
 
@@ -60,7 +60,5 @@ fn await_step_returns_the_awaited_tick_skipping_stale_ones_and_times_out_otherwi
         let got = await_step(&sub, 6, Duration::from_secs(5), &shutdown, &mut stale).unwrap();
         assert_eq!(got, Awaited::Shutdown);
     }
-    let closed = close_domain(&BusConfig::with_prefix(&prefix)).unwrap();
-    assert_eq!(closed, DomainClose::Closed { dead_cleaned: 0 });
-    assert!(harness::wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
+    harness::assert_domain_closes(&prefix);
 }

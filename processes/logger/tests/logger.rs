@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use harness::{unique_prefix, wait_for_no_leftovers, write_mission, ChildGuard, TempDir};
-use runtime::{close_domain, Bus, BusConfig, DomainClose};
+use harness::{
+    assert_domain_closes, unique_prefix, wait_for_no_leftovers, write_mission, ChildGuard, TempDir,
+};
+use runtime::{Bus, BusConfig};
 use shared_types::topics::{HEALTH, PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
 use shared_types::{PayloadObservation, VelocityCommand};
 
@@ -62,13 +64,6 @@ fn publish(prefix: &str, n: u64) {
         // as drops in its health (the publisher is never blocked).
         std::thread::sleep(Duration::from_millis(1));
     }
-}
-
-fn assert_domain_closes(prefix: &str) {
-    let closed = close_domain(&BusConfig::with_prefix(prefix)).unwrap();
-    assert!(matches!(closed, DomainClose::Closed { .. }), "{closed:?}");
-    let left = wait_for_no_leftovers(prefix, Duration::from_secs(2));
-    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 #[test]
