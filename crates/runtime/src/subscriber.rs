@@ -18,8 +18,9 @@ use crate::sequence::{SequenceCheck, SequenceTracker};
 pub struct SubscriberStats {
     /// Messages received.
     pub received: u64,
-    /// Messages that never arrived (gaps in a publisher's sequence numbers: overflow of
-    /// this subscriber's buffer, or the publisher's own send failures).
+    /// Messages that never arrived: gaps in a publisher's sequence numbers (overflow of this
+    /// subscriber's buffer), and for a recording subscriber also what a publisher sent
+    /// before its first message arrived.
     pub lost: u64,
     /// Messages that arrived with a sequence number at or below one already seen.
     pub reordered: u64,
@@ -48,7 +49,12 @@ impl<T: WireMessage> std::fmt::Debug for Subscriber<T> {
 }
 
 impl<T: WireMessage> Subscriber<T> {
-    pub(crate) fn create(bus: &Bus, topic: Topic<T>, buffer: usize) -> Result<Self, BusError> {
+    pub(crate) fn create(
+        bus: &Bus,
+        topic: Topic<T>,
+        buffer: usize,
+        sequences: SequenceTracker,
+    ) -> Result<Self, BusError> {
         let (data, events) = open_services(bus, topic)?;
         let port_err = |port, e| BusError::Port {
             topic: topic.info.name,
@@ -68,7 +74,7 @@ impl<T: WireMessage> Subscriber<T> {
             topic,
             subscriber,
             listener,
-            sequences: Cell::new(SequenceTracker::default()),
+            sequences: Cell::new(sequences),
             stats: Cell::new(SubscriberStats::default()),
         })
     }

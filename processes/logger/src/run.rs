@@ -147,16 +147,23 @@ pub fn run(
             }
         })?;
 
-    for sink in &sinks {
-        if let Err(e) = sink.drain(&mut log) {
-            tracing::warn!(topic = sink.topic(), "final drain: {e}");
+    let drain_all = |log: &mut LogWriter| {
+        for sink in &sinks {
+            if let Err(e) = sink.drain(log) {
+                tracing::warn!(topic = sink.topic(), "final drain: {e}");
+            }
         }
-    }
+    };
+    drain_all(&mut log);
+    // The final health report (with every drop seen) goes into the log too.
     let lost: u64 = sinks.iter().map(|s| s.lost()).sum();
+    stats.dropped_messages = lost;
+    if let Err(e) = health.report(&mut stats, ProcessState::Stopping, 0) {
+        tracing::warn!("final health report: {e}");
+    }
+    drain_all(&mut log);
     let path = log.path().to_path_buf();
     let messages = log.finish()?;
-    stats.dropped_messages = lost;
-    let _ = health.report(&mut stats, ProcessState::Stopping, 0);
     tracing::info!(path = %path.display(), messages, lost, "log finished");
     println!("log: {}", path.display());
     match failure {

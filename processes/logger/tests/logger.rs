@@ -146,6 +146,57 @@ fn the_log_read_back_holds_exactly_what_was_published() {
 }
 
 #[test]
+fn a_logger_that_falls_behind_counts_every_message_it_lost() {
+    let tmp = TempDir::new("logger_burst").unwrap();
+    let prefix = unique_prefix("logger_burst");
+    let (mut logger, output) = start_logger(tmp.path(), &prefix, 1.0);
+    let sent = 20_000u64;
+    {
+        let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_publisher").unwrap();
+        let mut obs = bus.publisher(PAYLOAD_OBSERVATION).unwrap();
+        assert!(obs.wait_for_subscribers(1, Duration::from_secs(20)));
+        // Back to back, far beyond any real rate: the publisher must never block, so the
+        // logger may lose messages, but it must count each one it lost.
+        for i in 0..sent {
+            let mut o = PayloadObservation::default();
+            o.header.step = i;
+            obs.send(o).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    logger.signal(libc::SIGINT);
+    assert!(logger
+        .wait_timeout(Duration::from_secs(10))
+        .unwrap()
+        .success());
+
+    let mut dropped = None;
+    let mut last_step = None;
+    let summary = flight_log::read_log(&output, |m| {
+        let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
+        if m.topic == HEALTH.info.name && v["process"] == "logger" {
+            dropped = v["dropped_messages"].as_u64();
+        }
+        if m.topic == PAYLOAD_OBSERVATION.info.name {
+            last_step = v["header"]["step"].as_u64();
+        }
+    })
+    .unwrap();
+    let logged = summary.count(PAYLOAD_OBSERVATION.info.name);
+    assert_eq!(
+        last_step,
+        Some(sent - 1),
+        "the newest message always survives"
+    );
+    assert_eq!(
+        logged + dropped.unwrap(),
+        sent,
+        "logged {logged}, dropped {dropped:?}"
+    );
+    assert_domain_closes(&prefix);
+}
+
+#[test]
 fn a_sigkilled_logger_leaves_a_file_readable_up_to_its_last_flush() {
     let tmp = TempDir::new("logger_kill").unwrap();
     let prefix = unique_prefix("logger_kill");
