@@ -1,0 +1,23 @@
+//! The simulator that replaces the drone and the camera: a Tello-like quadcopter with a
+//! payload on a string ([`PayloadDrone`]), an external pinhole camera with a tracker-like
+//! noise model ([`Camera`], [`TrackerModel`]), seeded noise streams ([`NoiseStreams`]), and
+//! [`SimWorld`], which advances them in control ticks and produces the wire messages a real
+//! camera tracker and Tello link would.
+//!
+//! The point is physical credibility: the string length must change the response enough
+//! that a learned model needs the latent variable to tell 18 cm from 30 cm (DESIGN.md §1).
+#![warn(missing_docs)]
+
+mod camera;
+mod noise;
+mod payload_drone;
+mod rk4;
+mod world;
+
+pub use camera::{Blob, Camera, CameraParams, TrackerModel, TrackerNoiseParams};
+pub use noise::{NoiseStreams, Stream};
+pub use payload_drone::{
+    DroneMode, ParamError, PayloadDrone, PayloadDroneParams, PayloadDroneState, G_MPS2,
+};
+pub use rk4::rk4_step;
+pub use world::{SimWorld, SimWorldParams, TickOutput, WorldError};

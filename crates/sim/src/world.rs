@@ -1,0 +1,338 @@
+//! [`SimWorld`]: drone, payload, wind and camera advanced together, producing the messages
+//! the camera tracker and the Tello link would publish.
+
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Deserialize;
+use shared_types::{
+    DroneTelemetry, FlightState, LinkState, PayloadObservation, SimGroundTruth, TrackState,
+};
+
+use crate::camera::{Blob, Camera, CameraParams, TrackerModel, TrackerNoiseParams};
+use crate::noise::{NoiseStreams, Stream};
+use crate::payload_drone::{ParamError, PayloadDrone, PayloadDroneParams, G_MPS2};
+
+/// Everything that defines a simulated run.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimWorldParams {
+    /// Drone and payload.
+    pub drone: PayloadDroneParams,
+    /// The external camera.
+    pub camera: CameraParams,
+    /// The tracker's noise.
+    pub tracker: TrackerNoiseParams,
+    /// Integration step (≤ 5 ms).
+    pub substep_s: f64,
+    /// Where the drone starts, hovering.
+    pub start_pos_m: [f64; 3],
+    /// Standard deviation of the gust velocity (0: still air).
+    pub wind_sigma_mps: f64,
+    /// Correlation time of the gusts.
+    pub wind_tau_s: f64,
+    /// Frames a lost blob is held at its last position (track "held") before it is lost.
+    pub hold_frames: u32,
+    /// The latent label of this configuration (ground truth only, e.g. −1 / +1 for 18 / 30 cm).
+    pub latent: Vec<f32>,
+}
+
+impl Default for SimWorldParams {
+    fn default() -> Self {
+        Self {
+            drone: PayloadDroneParams::default(),
+            camera: CameraParams::default(),
+            tracker: TrackerNoiseParams::default(),
+            substep_s: 0.002,
+            start_pos_m: [0.0, 0.0, 1.2],
+            wind_sigma_mps: 0.0,
+            wind_tau_s: 2.0,
+            hold_frames: 3,
+            latent: vec![1.0],
+        }
+    }
+}
+
+/// What went wrong building a world.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorldError {
+    /// A drone or payload parameter is out of range.
+    #[error("drone: {0}")]
+    Drone(#[from] ParamError),
+    /// A world parameter is out of range.
+    #[error("{0}")]
+    World(String),
+}
+
+/// The simulated world of one run.
+#[derive(Debug, Clone)]
+pub struct SimWorld {
+    params: SimWorldParams,
+    drone: PayloadDrone,
+    camera: Camera,
+    tracker: TrackerModel,
+    wind_rng: ChaCha8Rng,
+    wind_mps: Vector3<f64>,
+    time_ns: u64,
+    next_frame_ns: u64,
+    frame_period_ns: u64,
+    frame_seq: u64,
+    last_blob: Option<Blob>,
+    frames_since_seen: u32,
+    last_obs: PayloadObservation,
+    command: Vector3<f64>,
+}
+
+/// The messages of one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// The latest camera observation.
+    pub observation: PayloadObservation,
+    /// The drone's state report.
+    pub telemetry: DroneTelemetry,
+    /// The truth.
+    pub truth: SimGroundTruth,
+}
+
+impl SimWorld {
+    /// A world at time 0 with the drone hovering at the start position.
+    pub fn new(params: SimWorldParams, seed: u64) -> Result<Self, WorldError> {
+        if !(params.substep_s > 0.0 && params.substep_s <= 0.005) {
+            return Err(WorldError::World(format!(
+                "substep_s = {}: must be in (0, 0.005]",
+                params.substep_s
+            )));
+        }
+        if !(params.camera.fps > 0.0 && params.camera.fps <= 240.0) {
+            return Err(WorldError::World(format!(
+                "camera.fps = {}: must be in (0, 240]",
+                params.camera.fps
+            )));
+        }
+        if params.latent.len() > shared_types::MAX_LATENT_DIMS {
+            return Err(WorldError::World(format!(
+                "latent has {} dimensions; at most {}",
+                params.latent.len(),
+                shared_types::MAX_LATENT_DIMS
+            )));
+        }
+        if !(params.wind_sigma_mps >= 0.0 && params.wind_tau_s > 0.0) {
+            return Err(WorldError::World(
+                "wind_sigma_mps must be >= 0 and wind_tau_s > 0".into(),
+            ));
+        }
+        let noise = NoiseStreams::new(seed);
+        let start = Vector3::from(params.start_pos_m);
+        let drone = PayloadDrone::hovering(params.drone.clone(), start)?;
+        let frame_period_ns = (1e9 / params.camera.fps).round() as u64;
+        Ok(Self {
+            camera: Camera::new(params.camera.clone()),
+            tracker: TrackerModel::new(params.tracker.clone(), &noise),
+            wind_rng: noise.rng(Stream::Wind),
+            wind_mps: Vector3::zeros(),
+            drone,
+            time_ns: 0,
+            next_frame_ns: 0,
+            frame_period_ns,
+            frame_seq: 0,
+            last_blob: None,
+            frames_since_seen: u32::MAX,
+            last_obs: PayloadObservation::default(),
+            command: Vector3::zeros(),
+            params,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SimWorldParams {
+        &self.params
+    }
+
+    /// The drone and payload.
+    pub fn drone(&self) -> &PayloadDrone {
+        &self.drone
+    }
+
+    /// Mutable access to the drone (scenario set-up in tests).
+    pub fn drone_mut(&mut self) -> &mut PayloadDrone {
+        &mut self.drone
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Simulated time.
+    pub fn time_ns(&self) -> u64 {
+        self.time_ns
+    }
+
+    /// Advances `duration_s` with the normalised command (vx, vy, vz) held, calling
+    /// `on_frame` for every camera frame taken on the way (at the camera's rate).
+    pub fn advance(
+        &mut self,
+        command: Vector3<f64>,
+        duration_s: f64,
+        mut on_frame: impl FnMut(&PayloadObservation),
+    ) {
+        self.command = command;
+        let end_ns = self.time_ns + (duration_s * 1e9).round() as u64;
+        let sub_ns = (self.params.substep_s * 1e9).round() as u64;
+        while self.time_ns < end_ns {
+            if self.time_ns >= self.next_frame_ns {
+                self.take_frame();
+                on_frame(&self.last_obs);
+                self.next_frame_ns += self.frame_period_ns;
+            }
+            let dt_ns = sub_ns.min(end_ns - self.time_ns);
+            let dt = dt_ns as f64 * 1e-9;
+            self.update_wind(dt);
+            self.drone.step(command, dt);
+            self.time_ns += dt_ns;
+        }
+    }
+
+    fn update_wind(&mut self, dt: f64) {
+        let sigma = self.params.wind_sigma_mps;
+        if sigma == 0.0 {
+            return;
+        }
+        // Ornstein–Uhlenbeck gusts, horizontal.
+        let tau = self.params.wind_tau_s;
+        let k = (2.0 * dt / tau).sqrt() * sigma;
+        for axis in 0..2 {
+            let n: f64 = StandardNormal.sample(&mut self.wind_rng);
+            self.wind_mps[axis] += -self.wind_mps[axis] * dt / tau + k * n;
+        }
+        self.drone.set_wind(self.wind_mps);
+    }
+
+    fn take_frame(&mut self) {
+        let truth = self.camera.project(&self.drone.state().payload_pos_m);
+        let seen = self.tracker.frame(truth, &self.camera);
+        let (blob, state) = match seen {
+            Some(b) => {
+                // Like the real tracker: stable once it has been seen consistently.
+                let state = if self.frames_since_seen == 0 {
+                    TrackState::Stable
+                } else {
+                    TrackState::Acquiring
+                };
+                self.last_blob = Some(b);
+                self.frames_since_seen = 0;
+                (Some(b), state)
+            }
+            None => {
+                self.frames_since_seen = self.frames_since_seen.saturating_add(1);
+                if self.frames_since_seen <= self.params.hold_frames {
+                    (self.last_blob, TrackState::Held)
+                } else {
+                    (None, TrackState::None)
+                }
+            }
+        };
+        let mut obs = PayloadObservation {
+            frame_seq: self.frame_seq,
+            frame_stamp_ns: self.time_ns,
+            track_state: state.to_wire(),
+            ..Default::default()
+        };
+        if let Some(b) = blob.filter(|_| state != TrackState::None) {
+            obs.u_px = b.u_px as f32;
+            obs.v_px = b.v_px as f32;
+            obs.area_px = b.area_px as f32;
+        }
+        obs.header.stamp_ns = self.time_ns;
+        self.last_obs = obs;
+        self.frame_seq += 1;
+    }
+
+    /// The latest camera observation, for tick `step`.
+    pub fn observation(&self, step: u64) -> PayloadObservation {
+        let mut obs = self.last_obs;
+        obs.header.step = step;
+        obs.header.stamp_ns = self.time_ns;
+        obs
+    }
+
+    /// The drone's state report, for tick `step`, as a Tello would give it.
+    pub fn telemetry(&self, step: u64) -> DroneTelemetry {
+        let s = self.drone.state();
+        let f = s.thrust_n;
+        // Attitude from the thrust direction (the body z axis points along the thrust).
+        let roll = (f.x).atan2(f.z).to_degrees();
+        let pitch = (f.y).atan2(f.z).to_degrees();
+        let t = self.time_ns as f64 * 1e-9;
+        let mut m = DroneTelemetry {
+            roll_deg: roll as f32,
+            pitch_deg: pitch as f32,
+            vx_mps: s.drone_vel_mps.x as f32,
+            vy_mps: s.drone_vel_mps.y as f32,
+            vz_mps: s.drone_vel_mps.z as f32,
+            ax_mps2: (f.x / self.drone.params().drone_mass_kg) as f32,
+            ay_mps2: (f.y / self.drone.params().drone_mass_kg) as f32,
+            az_mps2: (f.z / self.drone.params().drone_mass_kg - G_MPS2) as f32,
+            height_m: s.drone_pos_m.z as f32,
+            tof_m: s.drone_pos_m.z as f32,
+            baro_m: s.drone_pos_m.z as f32,
+            temp_c: 45.0,
+            flight_time_s: t as f32,
+            // About 12 minutes of flight on a full battery.
+            battery_pct: (100.0 - t / 7.2).max(0.0) as f32,
+            state_packets: (t * 10.0) as u32,
+            link_state: LinkState::Connected.to_wire(),
+            flight_state: FlightState::Flying.to_wire(),
+            ..Default::default()
+        };
+        m.header.step = step;
+        m.header.stamp_ns = self.time_ns;
+        m
+    }
+
+    /// The truth, for tick `step`.
+    pub fn ground_truth(&self, step: u64) -> SimGroundTruth {
+        let s = self.drone.state();
+        let p = self.drone.params();
+        let v3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+        let mut latent = [0.0f32; 4];
+        latent[..self.params.latent.len()].copy_from_slice(&self.params.latent);
+        let blob = self.camera.project(&s.payload_pos_m);
+        let mut m = SimGroundTruth {
+            drone_pos_m: v3(&s.drone_pos_m),
+            drone_vel_mps: v3(&s.drone_vel_mps),
+            payload_pos_m: v3(&s.payload_pos_m),
+            payload_vel_mps: v3(&s.payload_vel_mps),
+            string_length_m: if p.has_payload() {
+                p.string_length_m as f32
+            } else {
+                0.0
+            },
+            payload_mass_kg: if p.has_payload() {
+                p.payload_mass_kg as f32
+            } else {
+                0.0
+            },
+            latent,
+            payload_u_px: blob.map_or(f32::NAN, |b| b.u_px as f32),
+            payload_v_px: blob.map_or(f32::NAN, |b| b.v_px as f32),
+            payload_area_px: blob.map_or(f32::NAN, |b| b.area_px as f32),
+            latent_dims: self.params.latent.len() as u8,
+            payload_attached: u8::from(p.has_payload()),
+            ..Default::default()
+        };
+        m.header.step = step;
+        m.header.stamp_ns = self.time_ns;
+        m
+    }
+
+    /// The three messages of tick `step`.
+    pub fn tick_output(&self, step: u64) -> TickOutput {
+        TickOutput {
+            observation: self.observation(step),
+            telemetry: self.telemetry(step),
+            truth: self.ground_truth(step),
+        }
+    }
+}
