@@ -2,7 +2,7 @@
 //! payload on a string ([`PayloadDrone`]), an external pinhole camera with a tracker-like
 //! noise model ([`Camera`], [`TrackerModel`]), seeded noise streams ([`NoiseStreams`]), and
 //! [`SimWorld`], which advances them in control ticks and produces the wire messages a real
-//! camera tracker and Tello link would.
+//! camera tracker and Tello link would, and [`TelloEmulator`], the drone's UDP side.
 //!
 //! The point is physical credibility: the string length must change the response enough
 //! that a learned model needs the latent variable to tell 18 cm from 30 cm (DESIGN.md §1).
@@ -12,6 +12,7 @@ mod camera;
 mod noise;
 mod payload_drone;
 mod rk4;
+mod tello_emulator;
 mod world;
 
 pub use camera::{Blob, Camera, CameraParams, TrackerModel, TrackerNoiseParams};
@@ -20,4 +21,5 @@ pub use payload_drone::{
     DroneMode, ParamError, PayloadDrone, PayloadDroneParams, PayloadDroneState, G_MPS2,
 };
 pub use rk4::rk4_step;
+pub use tello_emulator::{EmulatorConfig, EmulatorError, EmulatorStats, Faults, TelloEmulator};
 pub use world::{SimWorld, SimWorldParams, TickOutput, WorldError};

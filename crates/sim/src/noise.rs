@@ -18,6 +18,8 @@ pub enum Stream {
     Wind = 4,
     /// Random commands of data collection.
     Commands = 5,
+    /// Faults the Tello emulator injects.
+    Faults = 6,
 }
 
 /// The run's seed, from which every stream derives.

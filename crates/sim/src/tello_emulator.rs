@@ -1,0 +1,414 @@
+//! [`TelloEmulator`]: a Tello on loopback. It speaks the SDK text protocol over real UDP
+//! sockets (through [`tello_protocol`], the module the Tello link uses too), flies the
+//! simulated drone of [`crate::PayloadDrone`] from the `rc` commands it gets, streams state
+//! packets at about 10 Hz, lands by itself after 15 s without a command, and injects faults on
+//! request: packet loss, delay, duplicates and reordering, each from a seeded stream.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use tello_protocol::{Command, Query, Reply, TelloState, AUTO_LAND_S, MAX_DATAGRAM, STATE_PORT};
+
+use crate::noise::{NoiseStreams, Stream};
+use crate::world::{SimWorld, SimWorldParams, WorldError};
+
+/// Faults the emulator injects into its UDP traffic.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Faults {
+    /// Percentage of datagrams lost, in each direction.
+    pub loss_pct: f64,
+    /// Delay added to every datagram the emulator sends.
+    pub delay: Duration,
+    /// Percentage of sent datagrams that are sent twice.
+    pub duplicate_pct: f64,
+    /// Percentage of sent datagrams held back so that the next one overtakes them.
+    pub reorder_pct: f64,
+}
+
+/// How the emulator is set up.
+#[derive(Debug, Clone)]
+pub struct EmulatorConfig {
+    /// Address to receive commands on (port 0: any free port).
+    pub listen: SocketAddr,
+    /// Where state packets go; by default the commanding client's address, port 8890.
+    pub state_to: Option<SocketAddr>,
+    /// Injected faults.
+    pub faults: Faults,
+    /// The simulated drone and payload.
+    pub world: SimWorldParams,
+    /// Seed of the fault and physics noise streams.
+    pub seed: u64,
+    /// Time without a command after which a flying drone lands.
+    pub auto_land: Duration,
+    /// Period of state packets.
+    pub state_period: Duration,
+}
+
+impl EmulatorConfig {
+    /// Defaults of a real Tello on `listen`.
+    pub fn new(listen: SocketAddr) -> Self {
+        Self {
+            listen,
+            state_to: None,
+            faults: Faults::default(),
+            world: SimWorldParams::default(),
+            seed: 1,
+            auto_land: Duration::from_secs_f64(AUTO_LAND_S),
+            state_period: Duration::from_millis(100),
+        }
+    }
+}
+
+/// Counters of one emulator run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EmulatorStats {
+    /// Datagrams received (before loss).
+    pub received: u64,
+    /// Commands that did not parse (answered with `error`).
+    pub malformed: u64,
+    /// Datagrams sent (replies and state, duplicates included).
+    pub sent: u64,
+    /// Datagrams dropped by the loss fault, both directions.
+    pub dropped: u64,
+    /// Datagrams duplicated.
+    pub duplicated: u64,
+    /// Datagrams held back for reordering.
+    pub reordered: u64,
+    /// Automatic landings after command silence.
+    pub auto_landings: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flight {
+    Landed,
+    Flying,
+}
+
+struct Outgoing {
+    due: Instant,
+    to: SocketAddr,
+    bytes: Vec<u8>,
+}
+
+/// The emulated drone.
+pub struct TelloEmulator {
+    cfg: EmulatorConfig,
+    socket: UdpSocket,
+    world: SimWorld,
+    faults_rng: ChaCha8Rng,
+    stats: EmulatorStats,
+    sdk_mode: bool,
+    flight: Flight,
+    rc: [i8; 4],
+    client: Option<SocketAddr>,
+    last_command: Instant,
+    last_physics: Instant,
+    next_state: Instant,
+    outgoing: Vec<Outgoing>,
+    motor_time: Duration,
+}
+
+impl std::fmt::Debug for TelloEmulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TelloEmulator")
+            .field("listen", &self.socket.local_addr().ok())
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+/// Setting up the emulator failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EmulatorError {
+    /// The socket could not be bound or configured.
+    #[error("UDP socket on {addr}: {source}")]
+    Socket {
+        /// The address.
+        addr: SocketAddr,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The simulated world is misconfigured.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// A fault percentage is outside 0..=100.
+    #[error("{name} = {value}: must be a percentage in 0..=100")]
+    Fault {
+        /// Which fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+impl TelloEmulator {
+    /// Binds the command socket and builds the simulated drone (landed).
+    pub fn bind(cfg: EmulatorConfig) -> Result<Self, EmulatorError> {
+        let f = cfg.faults;
+        for (name, value) in [
+            ("loss_pct", f.loss_pct),
+            ("duplicate_pct", f.duplicate_pct),
+            ("reorder_pct", f.reorder_pct),
+        ] {
+            if !(0.0..=100.0).contains(&value) {
+                return Err(EmulatorError::Fault { name, value });
+            }
+        }
+        let socket_err = |source| EmulatorError::Socket {
+            addr: cfg.listen,
+            source,
+        };
+        let socket = UdpSocket::bind(cfg.listen).map_err(socket_err)?;
+        socket
+            .set_read_timeout(Some(Duration::from_millis(2)))
+            .map_err(socket_err)?;
+        let world = SimWorld::new(cfg.world.clone(), cfg.seed)?;
+        let now = Instant::now();
+        Ok(Self {
+            faults_rng: NoiseStreams::new(cfg.seed).rng(Stream::Faults),
+            world,
+            socket,
+            stats: EmulatorStats::default(),
+            sdk_mode: false,
+            flight: Flight::Landed,
+            rc: [0; 4],
+            client: None,
+            last_command: now,
+            last_physics: now,
+            next_state: now,
+            outgoing: Vec::new(),
+            motor_time: Duration::ZERO,
+            cfg,
+        })
+    }
+
+    /// The address commands are received on.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> EmulatorStats {
+        self.stats
+    }
+
+    /// Serves until `stop` is set; returns the counters.
+    pub fn run(&mut self, stop: &AtomicBool) -> EmulatorStats {
+        let mut buf = [0u8; MAX_DATAGRAM];
+        while !stop.load(Ordering::SeqCst) {
+            match self.socket.recv_from(&mut buf) {
+                Ok((n, from)) => self.on_datagram(&buf[..n], from),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) => {}
+                // ICMP port-unreachable from an earlier send surfaces here; not fatal.
+                Err(_) => {}
+            }
+            self.service(Instant::now());
+        }
+        self.stats
+    }
+
+    /// Physics, state packets, auto-land and due datagrams at `now`.
+    fn service(&mut self, now: Instant) {
+        let dt = now.saturating_duration_since(self.last_physics);
+        self.last_physics = now;
+        if self.flight == Flight::Flying {
+            let c = Vector3::new(self.rc[0], self.rc[1], self.rc[2]).map(|v| f64::from(v) / 100.0);
+            self.world.advance(c, dt.as_secs_f64(), |_| {});
+            self.motor_time += dt;
+            if now.saturating_duration_since(self.last_command) > self.cfg.auto_land {
+                self.flight = Flight::Landed;
+                self.rc = [0; 4];
+                self.stats.auto_landings += 1;
+            }
+        }
+        if self.sdk_mode && now >= self.next_state {
+            self.next_state = now + self.cfg.state_period;
+            if let Some(to) = self.state_target() {
+                let packet = self.state_packet().to_string();
+                self.send(packet.into_bytes(), to, now);
+            }
+        }
+        let mut i = 0;
+        while i < self.outgoing.len() {
+            if self.outgoing[i].due <= now {
+                let o = self.outgoing.swap_remove(i);
+                if self.socket.send_to(&o.bytes, o.to).is_ok() {
+                    self.stats.sent += 1;
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    fn state_target(&self) -> Option<SocketAddr> {
+        self.cfg
+            .state_to
+            .or_else(|| self.client.map(|c| SocketAddr::new(c.ip(), STATE_PORT)))
+    }
+
+    fn percent(&mut self, pct: f64) -> bool {
+        // Always draw, so the fault streams stay aligned whatever the percentages are.
+        let x: f64 = self.faults_rng.random();
+        x * 100.0 < pct
+    }
+
+    /// Queues a datagram through the fault pipeline.
+    fn send(&mut self, bytes: Vec<u8>, to: SocketAddr, now: Instant) {
+        let f = self.cfg.faults;
+        let lost = self.percent(f.loss_pct);
+        let duplicate = self.percent(f.duplicate_pct);
+        let reorder = self.percent(f.reorder_pct);
+        if lost {
+            self.stats.dropped += 1;
+            return;
+        }
+        let mut due = now + f.delay;
+        if reorder {
+            // Held back long enough for the next datagram (reply or state) to overtake it.
+            due += self.cfg.state_period + Duration::from_millis(20);
+            self.stats.reordered += 1;
+        }
+        if duplicate {
+            self.stats.duplicated += 1;
+            self.outgoing.push(Outgoing {
+                due,
+                to,
+                bytes: bytes.clone(),
+            });
+        }
+        self.outgoing.push(Outgoing { due, to, bytes });
+    }
+
+    fn on_datagram(&mut self, datagram: &[u8], from: SocketAddr) {
+        self.stats.received += 1;
+        if self.percent(self.cfg.faults.loss_pct) {
+            self.stats.dropped += 1;
+            return;
+        }
+        let now = Instant::now();
+        self.client = Some(from);
+        let reply = match Command::parse(datagram) {
+            Err(e) => {
+                self.stats.malformed += 1;
+                Some(Reply::Error(e.to_string()))
+            }
+            Ok(cmd) => {
+                if self.sdk_mode {
+                    self.last_command = now;
+                }
+                self.execute(cmd)
+            }
+        };
+        if let Some(reply) = reply {
+            self.send(reply.to_string().into_bytes(), from, now);
+        }
+    }
+
+    fn execute(&mut self, cmd: Command) -> Option<Reply> {
+        if !self.sdk_mode && cmd != Command::Sdk {
+            return Some(Reply::Error("not in SDK mode: send 'command' first".into()));
+        }
+        let ok = Some(Reply::Ok);
+        match cmd {
+            Command::Sdk => {
+                self.sdk_mode = true;
+                ok
+            }
+            Command::Takeoff => match self.flight {
+                Flight::Flying => Some(Reply::Error("already flying".into())),
+                Flight::Landed if self.battery_pct() < 10.0 => {
+                    Some(Reply::Error("battery too low to take off".into()))
+                }
+                Flight::Landed => {
+                    // Take-off is immediate: the drone hovers at the start height.
+                    match SimWorld::new(self.cfg.world.clone(), self.cfg.seed) {
+                        Ok(w) => {
+                            self.world = w;
+                            self.flight = Flight::Flying;
+                            self.rc = [0; 4];
+                            ok
+                        }
+                        Err(e) => Some(Reply::Error(e.to_string())),
+                    }
+                }
+            },
+            Command::Land | Command::Emergency => {
+                self.flight = Flight::Landed;
+                self.rc = [0; 4];
+                ok
+            }
+            Command::StreamOn | Command::StreamOff => ok,
+            Command::Rc {
+                right,
+                forward,
+                up,
+                yaw,
+            } => {
+                self.rc = [right, forward, up, yaw];
+                None
+            }
+            Command::Read(q) => Some(Reply::Value(match q {
+                Query::Battery => format!("{}", self.battery_pct().round() as i32),
+                Query::Speed => "100.0".to_owned(),
+                Query::Time => format!("{}s", self.motor_time.as_secs()),
+                Query::Height => format!("{}dm", (self.height_m() * 10.0).round() as i32),
+            })),
+        }
+    }
+
+    fn battery_pct(&self) -> f64 {
+        // About 12 minutes of motor time on a full battery.
+        (100.0 - self.motor_time.as_secs_f64() / 7.2).max(0.0)
+    }
+
+    fn height_m(&self) -> f64 {
+        match self.flight {
+            Flight::Flying => self.world.drone().state().drone_pos_m.z,
+            Flight::Landed => 0.0,
+        }
+    }
+
+    fn state_packet(&self) -> TelloState {
+        let t = self.world.telemetry(0);
+        let flying = self.flight == Flight::Flying;
+        let dm = |v: f32| if flying { (v * 10.0).round() as i32 } else { 0 };
+        let h_cm = (self.height_m() * 100.0).round() as i32;
+        let g_mg = 1000.0 / crate::G_MPS2 as f32;
+        TelloState {
+            pitch_deg: if flying {
+                t.pitch_deg.round() as i32
+            } else {
+                0
+            },
+            roll_deg: if flying { t.roll_deg.round() as i32 } else { 0 },
+            yaw_deg: 0,
+            vgx_dmps: dm(t.vx_mps),
+            vgy_dmps: dm(t.vy_mps),
+            vgz_dmps: dm(t.vz_mps),
+            temp_low_c: 43,
+            temp_high_c: 46,
+            tof_cm: h_cm + 10,
+            height_cm: h_cm,
+            battery_pct: self.battery_pct().round() as i32,
+            baro_m: 150.0 + self.height_m() as f32,
+            time_s: self.motor_time.as_secs() as i32,
+            agx_mg: if flying { t.ax_mps2 * g_mg } else { 0.0 },
+            agy_mg: if flying { t.ay_mps2 * g_mg } else { 0.0 },
+            agz_mg: if flying {
+                -1000.0 - t.az_mps2 * g_mg
+            } else {
+                -1000.0
+            },
+        }
+    }
+}
