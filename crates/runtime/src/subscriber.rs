@@ -5,12 +5,13 @@ use std::cell::Cell;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::PortFactory;
 use shared_types::topics::MAX_SUBSCRIBER_BUFFER;
 use shared_types::{Topic, WireMessage};
 
 use crate::bus::Bus;
 use crate::error::{ipc, BusError, ReceiveError};
-use crate::ports::open_services;
+use crate::ports::{open_services, DataService};
 use crate::sequence::{SequenceCheck, SequenceTracker};
 
 /// Counters of one subscriber since it was created.
@@ -33,6 +34,7 @@ pub struct SubscriberStats {
 /// listener can be attached to an event loop while the subscriber is read.
 pub struct Subscriber<T: WireMessage> {
     topic: Topic<T>,
+    data: DataService<T>,
     subscriber: IoxSubscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     sequences: Cell<SequenceTracker>,
@@ -72,6 +74,7 @@ impl<T: WireMessage> Subscriber<T> {
             .map_err(|e| port_err("listener", ipc(e)))?;
         Ok(Self {
             topic,
+            data,
             subscriber,
             listener,
             sequences: Cell::new(sequences),
@@ -82,6 +85,29 @@ impl<T: WireMessage> Subscriber<T> {
     /// The topic.
     pub fn topic(&self) -> Topic<T> {
         self.topic
+    }
+
+    /// Publishers currently connected to the topic (in any process).
+    pub fn publisher_count(&self) -> usize {
+        self.data.dynamic_config().number_of_publishers()
+    }
+
+    /// Waits until at least `n` publishers exist, for at most `timeout`; returns whether
+    /// they do (lockstep start-up: the simulator waits for the planner).
+    pub fn wait_for_publishers(
+        &self,
+        n: usize,
+        timeout: std::time::Duration,
+        shutdown: &crate::Shutdown,
+    ) -> bool {
+        let start = std::time::Instant::now();
+        while self.publisher_count() < n {
+            if start.elapsed() >= timeout || shutdown.requested() {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        true
     }
 
     /// The wake-up listener, to attach to an event loop.

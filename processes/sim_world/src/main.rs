@@ -1,0 +1,40 @@
+//! `sim_world`: the simulated camera and drone as one process. It publishes
+//! `PayloadObservation`, `DroneTelemetry` and `SimGroundTruth` and flies the simulated drone
+//! from `VelocityCommand`s, on the wall clock or in lockstep with the planner (`[clock] mode`).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+mod run;
+
+#[derive(Debug, Parser)]
+#[command(about = "Simulated camera and drone for the latent-flight pipeline")]
+struct Cli {
+    #[command(flatten)]
+    process: runtime::ProcessArgs,
+    /// Seconds to fly, replacing `[sim_world] duration_s`.
+    #[arg(long)]
+    duration_s: Option<f64>,
+}
+
+fn main() -> ExitCode {
+    runtime::init_logging();
+    let cli = Cli::parse();
+    let result = (|| -> anyhow::Result<ExitCode> {
+        let (mission, bus_cfg) = cli.process.load()?;
+        let mut cfg = run::SimWorldConfig::from_mission(&mission)?;
+        if let Some(d) = cli.duration_s {
+            cfg.duration_s = d;
+        }
+        let clock = mission.clock()?;
+        let seed = mission.launch()?.seed;
+        let shutdown = runtime::Shutdown::install()?;
+        let bus = runtime::Bus::open(&bus_cfg, "sim_world")?;
+        run::run(&cfg, &clock, seed, &bus, &shutdown)
+    })();
+    result.unwrap_or_else(|e| {
+        tracing::error!("{e:#}");
+        ExitCode::FAILURE
+    })
+}

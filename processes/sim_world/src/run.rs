@@ -1,0 +1,281 @@
+//! The two loops of the simulator: lockstep (publish tick k, wait for command k, advance one
+//! period) and real time (camera at its frame rate, telemetry at 10 Hz, on the wall clock).
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use nalgebra::Vector3;
+use runtime::config::{ClockConfig, ClockMode, MissionFile};
+use runtime::lockstep::{await_step, Awaited};
+use runtime::{
+    Bus, EventLoop, Flow, HealthReporter, Input, LoopStats, Publisher, Shutdown, Subscriber, Wake,
+};
+use serde::Deserialize;
+use shared_types::topics::{
+    DRONE_TELEMETRY, PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, VELOCITY_COMMAND,
+};
+use shared_types::{
+    DroneTelemetry, PayloadObservation, ProcessState, SimGroundTruth, VelocityCommand,
+};
+use sim::{SimWorld, SimWorldParams};
+
+/// The `[sim_world]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimWorldConfig {
+    /// Seconds to fly.
+    pub duration_s: f64,
+    /// Lockstep: how long to wait at start for the planner's command publisher.
+    #[serde(default = "default_wait_for_planner_s")]
+    pub wait_for_planner_s: f64,
+    /// Seconds of hover before tick 0, so the camera track is stable when control starts.
+    #[serde(default = "default_settle_s")]
+    pub settle_s: f64,
+    /// The simulated drone, payload, camera and tracker.
+    #[serde(default)]
+    pub world: SimWorldParams,
+}
+
+fn default_wait_for_planner_s() -> f64 {
+    10.0
+}
+
+fn default_settle_s() -> f64 {
+    1.0
+}
+
+impl SimWorldConfig {
+    /// Reads and checks `[sim_world]` (the world's parameters are checked by building it).
+    pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        let cfg: SimWorldConfig = mission.section("sim_world")?;
+        for (key, v) in [
+            ("sim_world.duration_s", cfg.duration_s),
+            ("sim_world.wait_for_planner_s", cfg.wait_for_planner_s),
+            ("sim_world.settle_s", cfg.settle_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(mission
+                    .invalid(key, "must be a number of seconds >= 0")
+                    .into());
+            }
+        }
+        SimWorld::new(cfg.world.clone(), 0)
+            .map_err(|e| mission.invalid("sim_world.world", e.to_string()))?;
+        Ok(cfg)
+    }
+}
+
+struct Ports {
+    observation: Publisher<PayloadObservation>,
+    telemetry: Publisher<DroneTelemetry>,
+    truth: Publisher<SimGroundTruth>,
+    command: Subscriber<VelocityCommand>,
+    health: HealthReporter,
+}
+
+fn command_vector(c: &VelocityCommand) -> Vector3<f64> {
+    let v = Vector3::new(f64::from(c.vx), f64::from(c.vy), f64::from(c.vz));
+    // A non-finite command (a faulty planner) is treated as hover, never integrated.
+    if v.iter().all(|x| x.is_finite()) {
+        v
+    } else {
+        Vector3::zeros()
+    }
+}
+
+/// Counters printed at the end of a run.
+#[derive(Debug, Default)]
+struct Summary {
+    ticks: u64,
+    missed: u64,
+    stale: u64,
+}
+
+/// Runs the simulator until the configured duration has been flown or shutdown.
+pub fn run(
+    cfg: &SimWorldConfig,
+    clock: &ClockConfig,
+    seed: u64,
+    bus: &Bus,
+    shutdown: &Shutdown,
+) -> anyhow::Result<ExitCode> {
+    let mut world = SimWorld::new(cfg.world.clone(), seed).context("building the world")?;
+    let mut ports = Ports {
+        observation: bus.publisher(PAYLOAD_OBSERVATION)?,
+        telemetry: bus.publisher(DRONE_TELEMETRY)?,
+        truth: bus.publisher(SIM_GROUND_TRUTH)?,
+        command: bus.subscriber(VELOCITY_COMMAND, 16)?,
+        health: HealthReporter::new(bus, "sim_world")?,
+    };
+    let mut stats = LoopStats::default();
+    ports.health.report(&mut stats, ProcessState::Starting, 0)?;
+    world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
+    let summary = match clock.mode {
+        ClockMode::Lockstep => lockstep(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?,
+        ClockMode::Realtime => realtime(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?,
+    };
+    ports
+        .health
+        .report(&mut stats, ProcessState::Stopping, summary.ticks)?;
+    println!(
+        "sim_world: {} ticks, {} missed command deadlines, {} stale commands",
+        summary.ticks, summary.missed, summary.stale
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn lockstep(
+    cfg: &SimWorldConfig,
+    clock: &ClockConfig,
+    world: &mut SimWorld,
+    ports: &mut Ports,
+    stats: &mut LoopStats,
+    shutdown: &Shutdown,
+) -> anyhow::Result<Summary> {
+    // The planner opens its observation subscriber before its command publisher, so once
+    // its publisher is seen, tick 0 reaches it.
+    let wait = Duration::from_secs_f64(cfg.wait_for_planner_s);
+    if !ports.command.wait_for_publishers(1, wait, shutdown) {
+        if shutdown.requested() {
+            return Ok(Summary::default());
+        }
+        bail!(
+            "lockstep: no planner published on {} within {} s",
+            VELOCITY_COMMAND.info.name,
+            cfg.wait_for_planner_s
+        );
+    }
+    let ticks = (cfg.duration_s / clock.period_s).round() as u64;
+    let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
+    let mut summary = Summary::default();
+    for k in 0..ticks {
+        let started = Instant::now();
+        let out = world.tick_output(k);
+        ports.observation.send(out.observation)?;
+        ports.telemetry.send(out.telemetry)?;
+        ports.truth.send(out.truth)?;
+        let command = match await_step(&ports.command, k, timeout, shutdown, &mut summary.stale)? {
+            Awaited::Arrived(c) if c.header.step == k => command_vector(&c),
+            // A command for a later tick than the one simulated: the planner is confused.
+            Awaited::Arrived(_) => {
+                summary.stale += 1;
+                Vector3::zeros()
+            }
+            Awaited::TimedOut => {
+                // A missed deadline: hover for this period, as the Tello link would.
+                summary.missed += 1;
+                stats.missed_deadlines += 1;
+                Vector3::zeros()
+            }
+            Awaited::Shutdown => break,
+        };
+        world.advance(command, clock.period_s, |_| {});
+        summary.ticks += 1;
+        stats.record(started.elapsed());
+        stats.dropped_messages = ports.command.stats().lost;
+        let state = if summary.missed > 0 {
+            ProcessState::Degraded
+        } else {
+            ProcessState::Running
+        };
+        ports.health.maybe_report(stats, state, k)?;
+    }
+    Ok(summary)
+}
+
+fn realtime(
+    cfg: &SimWorldConfig,
+    clock: &ClockConfig,
+    world: &mut SimWorld,
+    ports: &mut Ports,
+    stats: &mut LoopStats,
+    shutdown: &Shutdown,
+) -> anyhow::Result<Summary> {
+    let start_ns = runtime::monotonic_ns();
+    // Sim time at the start of the run: stamps are the wall clock, sim time follows it.
+    let sim_origin_ns = world.time_ns();
+    let end_ns = sim_origin_ns + (cfg.duration_s * 1e9) as u64;
+    let period_ns = (clock.period_s * 1e9) as u64;
+    let frame_period = Duration::from_secs_f64(1.0 / world.params().camera.fps);
+    let mut command = Vector3::zeros();
+    let mut summary = Summary::default();
+    let mut next_telemetry_ns = sim_origin_ns;
+    let mut next_truth_ns = sim_origin_ns;
+    let mut failure: Option<anyhow::Error> = None;
+    let wall_to_sim = |wall_ns: u64| sim_origin_ns + wall_ns.saturating_sub(start_ns);
+
+    EventLoop::new()
+        .input(Input::of(&ports.command))
+        .interval(frame_period)
+        .run(shutdown, stats, |wake, stats| {
+            let result = (|| -> anyhow::Result<Flow> {
+                match wake {
+                    Wake::Data(_) => {
+                        if let Some(c) = ports.command.latest()? {
+                            command = command_vector(&c);
+                        }
+                    }
+                    Wake::MissedDeadline(_) => {
+                        // Silence from the planner: hover until commands come back.
+                        command = Vector3::zeros();
+                        summary.missed += 1;
+                    }
+                    Wake::Tick => {}
+                }
+                // Bring the world up to the wall clock, publishing camera frames as taken.
+                let now_sim = wall_to_sim(runtime::monotonic_ns()).min(end_ns);
+                let behind_s = now_sim.saturating_sub(world.time_ns()) as f64 * 1e-9;
+                let step = |t_ns: u64| t_ns.saturating_sub(sim_origin_ns) / period_ns;
+                let stamp = |t_ns: u64| start_ns + t_ns.saturating_sub(sim_origin_ns);
+                let mut send_error = None;
+                let observation = &mut ports.observation;
+                world.advance(command, behind_s, |frame| {
+                    let mut f = *frame;
+                    f.header.step = step(f.frame_stamp_ns);
+                    f.header.stamp_ns = stamp(f.frame_stamp_ns);
+                    f.frame_stamp_ns = f.header.stamp_ns;
+                    if let Err(e) = observation.send(f) {
+                        send_error = Some(e);
+                    }
+                });
+                if let Some(e) = send_error {
+                    return Err(e.into());
+                }
+                let t = world.time_ns();
+                if t >= next_telemetry_ns {
+                    let mut m = world.telemetry(step(t));
+                    m.header.stamp_ns = stamp(t);
+                    ports.telemetry.send(m)?;
+                    next_telemetry_ns += 100_000_000;
+                }
+                if t >= next_truth_ns {
+                    let mut m = world.ground_truth(step(t));
+                    m.header.stamp_ns = stamp(t);
+                    ports.truth.send(m)?;
+                    next_truth_ns += period_ns;
+                    summary.ticks += 1;
+                }
+                stats.dropped_messages = ports.command.stats().lost;
+                let state = if summary.missed > 0 {
+                    ProcessState::Degraded
+                } else {
+                    ProcessState::Running
+                };
+                ports.health.maybe_report(stats, state, step(t))?;
+                Ok(if t >= end_ns {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                })
+            })();
+            result.unwrap_or_else(|e| {
+                failure = Some(e);
+                Flow::Stop
+            })
+        })?;
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}

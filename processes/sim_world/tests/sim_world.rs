@@ -1,0 +1,207 @@
+//! The real sim_world binary against a planner played by the test, over the real bus.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::Command;
+use std::time::Duration;
+
+use harness::{assert_domain_closes, unique_prefix, write_mission, ChildGuard, TempDir};
+use runtime::lockstep::{await_step, Awaited};
+use runtime::{Bus, BusConfig, Shutdown};
+use shared_types::topics::{PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, VELOCITY_COMMAND};
+use shared_types::{TrackState, VelocityCommand, WireMessage};
+
+const SIM_WORLD: &str = env!("CARGO_BIN_EXE_sim_world");
+
+fn start(dir: &std::path::Path, prefix: &str, clock: &str, duration_s: f64) -> ChildGuard {
+    let mission = write_mission(
+        dir,
+        prefix,
+        &format!(
+            "[clock]\n{clock}\n\n[sim_world]\nduration_s = {duration_s}\n\n[sim_world.world]\nwind_sigma_mps = 0.1\n"
+        ),
+    )
+    .unwrap();
+    let mut cmd = Command::new(SIM_WORLD);
+    cmd.arg("--config").arg(&mission);
+    ChildGuard::spawn("sim_world", &mut cmd).unwrap()
+}
+
+struct Flight {
+    observations: Vec<String>,
+    final_x_m: f32,
+    summary: String,
+}
+
+/// Plays the planner for a lockstep run: answers every tick's observation with vx = 0.5,
+/// except `skip`.
+fn fly_lockstep(tag: &str, seed_dir: &TempDir, skip: Option<u64>, timeout_s: f64) -> Flight {
+    let prefix = unique_prefix(tag);
+    let clock = format!("mode = \"lockstep\"\nlockstep_timeout_s = {timeout_s}");
+    let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_planner").unwrap();
+    // Subscribers first, then the command publisher (the lockstep start-up contract).
+    let obs = bus.subscriber(PAYLOAD_OBSERVATION, 64).unwrap();
+    let truth = bus.subscriber(SIM_GROUND_TRUTH, 64).unwrap();
+    let mut commands = bus.publisher(VELOCITY_COMMAND).unwrap();
+    let mut sim = start(seed_dir.path(), &prefix, &clock, 5.0);
+    let shutdown = Shutdown::manual();
+    let mut observations = Vec::new();
+    let mut stale = 0;
+    let mut final_x_m = f32::NAN;
+    for k in 0..20 {
+        let Awaited::Arrived(o) =
+            await_step(&obs, k, Duration::from_secs(20), &shutdown, &mut stale).unwrap()
+        else {
+            panic!("no observation for tick {k}");
+        };
+        assert_eq!(o.header.step, k);
+        observations.push(o.to_json());
+        // Read while the publisher lives: a departed publisher's samples are reclaimed.
+        if let Some(t) = truth.latest().unwrap() {
+            final_x_m = t.drone_pos_m[0];
+        }
+        if Some(k) != skip {
+            let mut c = VelocityCommand {
+                vx: 0.5,
+                obs_step: k,
+                ..Default::default()
+            };
+            c.header.step = k;
+            commands.send(c).unwrap();
+        }
+    }
+    let mut lines = sim.stdout_lines().unwrap();
+    let summary = lines.next().unwrap().unwrap();
+    assert!(sim.wait_timeout(Duration::from_secs(10)).unwrap().success());
+    drop((obs, truth, commands, bus));
+    assert_domain_closes(&prefix);
+    Flight {
+        observations,
+        final_x_m,
+        summary,
+    }
+}
+
+#[test]
+fn a_lockstep_flight_follows_the_commands_and_reproduces_bit_for_bit() {
+    let dir = TempDir::new("simworld").unwrap();
+    let a = fly_lockstep("simworld_a", &dir, None, 2.0);
+    assert_eq!(
+        a.summary,
+        "sim_world: 20 ticks, 0 missed command deadlines, 0 stale commands"
+    );
+    // 0.5 of 0.6 m/s to the right for 5 s, after the velocity loop's lag.
+    assert!((1.0..1.6).contains(&a.final_x_m), "x = {}", a.final_x_m);
+    let b = fly_lockstep("simworld_b", &dir, None, 2.0);
+    assert_eq!(
+        a.observations, b.observations,
+        "same seed, same observations"
+    );
+    let first: serde_json::Value = serde_json::from_str(&a.observations[0]).unwrap();
+    assert_eq!(
+        first["track_state"],
+        TrackState::Stable.to_wire(),
+        "settled before tick 0"
+    );
+}
+
+#[test]
+fn a_missing_command_in_lockstep_is_a_missed_deadline_and_the_drone_hovers() {
+    let dir = TempDir::new("simworld_miss").unwrap();
+    let f = fly_lockstep("simworld_miss", &dir, Some(3), 0.3);
+    assert_eq!(
+        f.summary,
+        "sim_world: 20 ticks, 1 missed command deadlines, 0 stale commands"
+    );
+}
+
+#[test]
+fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
+    let dir = TempDir::new("simworld_rt").unwrap();
+    let prefix = unique_prefix("simworld_rt");
+    let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_listener").unwrap();
+    let obs = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
+    let truth = bus.subscriber(SIM_GROUND_TRUTH, 64).unwrap();
+    let mut sim = start(dir.path(), &prefix, "mode = \"realtime\"", 2.0);
+    let mut lines = sim.stdout_lines().unwrap();
+    let mut frames = 0;
+    let mut last_frame_seq = None;
+    let mut last_truth = None;
+    // Read while the publisher lives: a departed publisher's samples are reclaimed.
+    let status = loop {
+        obs.wait_wakeup(Duration::from_millis(20)).unwrap();
+        obs.drain(|o| {
+            frames += 1;
+            if let Some(prev) = last_frame_seq {
+                assert!(o.frame_seq > prev);
+            }
+            last_frame_seq = Some(o.frame_seq);
+        })
+        .unwrap();
+        if let Some(t) = truth.latest().unwrap() {
+            last_truth = Some(t);
+        }
+        if let Some(status) = sim.wait_timeout(Duration::ZERO) {
+            break status;
+        }
+    };
+    assert!(status.success());
+    assert!((45..=75).contains(&frames), "{frames} frames in 2 s");
+    let t = last_truth.unwrap();
+    assert!(
+        (t.drone_pos_m[2] - 1.2).abs() < 0.05,
+        "hovering at z = {}",
+        t.drone_pos_m[2]
+    );
+    let summary = lines.next().unwrap().unwrap();
+    let missed: u64 = summary
+        .split(", ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        missed >= 3,
+        "2 s without commands against a 0.3 s deadline: {summary}"
+    );
+    drop((obs, truth, bus));
+    assert_domain_closes(&prefix);
+}
+
+#[test]
+fn a_bad_world_parameter_is_named() {
+    let dir = TempDir::new("simworld_bad").unwrap();
+    let prefix = unique_prefix("simworld_bad");
+    let mission = write_mission(
+        dir.path(),
+        &prefix,
+        "[sim_world]\nduration_s = 1.0\n[sim_world.world.drone]\ntau_v_s = -1.0\n",
+    )
+    .unwrap();
+    let out = Command::new(SIM_WORLD)
+        .arg("--config")
+        .arg(&mission)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("sim_world.world") && err.contains("tau_v_s"),
+        "{err}"
+    );
+    let mission = write_mission(
+        dir.path(),
+        &prefix,
+        "[sim_world]\nduration_s = 1.0\n[sim_world.world.drone]\ntau_vs = 0.3\n",
+    )
+    .unwrap();
+    let out = Command::new(SIM_WORLD)
+        .arg("--config")
+        .arg(&mission)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sim_world.world.drone.tau_vs"), "{err}");
+}
