@@ -18,7 +18,8 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Substeps: a swinging payload under a changing command.
-    let mut drone = PayloadDrone::hovering(PayloadDroneParams::default(), Vector3::new(0.0, 0.0, 1.2))?;
+    let mut drone =
+        PayloadDrone::hovering(PayloadDroneParams::default(), Vector3::new(0.0, 0.0, 1.2))?;
     let n = 2_000_000u64;
     let start = Instant::now();
     for i in 0..n {
@@ -60,7 +61,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{:<28} {:>14.0}", "lockstep ticks/s", ticks_per_s);
     println!("{:<28} {:>14.1}", "tick p50 us", percentile(&tick_us, 0.5));
     println!("{:<28} {:>14.1}", "tick p99 us", percentile(&tick_us, 0.99));
-    println!("{:<28} {:>14.0}", "x real time (4 ticks/s)", ticks_per_s / 4.0);
+    println!(
+        "{:<28} {:>14.0}",
+        "x real time (4 ticks/s)",
+        ticks_per_s / 4.0
+    );
     println!("BENCH sim_throughput substeps_per_s={substeps_per_s:.0} lockstep_ticks_per_s={ticks_per_s:.0}");
     Ok(())
 }

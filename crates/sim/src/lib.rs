@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod camera;
+mod explorer;
 mod noise;
 mod payload_drone;
 mod rk4;
@@ -16,6 +17,7 @@ mod tello_emulator;
 mod world;
 
 pub use camera::{Blob, Camera, CameraParams, TrackerModel, TrackerNoiseParams};
+pub use explorer::{ExplorerParams, RandomExplorer};
 pub use noise::{NoiseStreams, Stream};
 pub use payload_drone::{
     DroneMode, ParamError, PayloadDrone, PayloadDroneParams, PayloadDroneState, G_MPS2,

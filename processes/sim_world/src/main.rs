@@ -4,18 +4,27 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
 
+mod collect;
 mod run;
 
 #[derive(Debug, Parser)]
 #[command(about = "Simulated camera and drone for the latent-flight pipeline")]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     #[command(flatten)]
     process: runtime::ProcessArgs,
     /// Seconds to fly, replacing `[sim_world] duration_s`.
     #[arg(long)]
     duration_s: Option<f64>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly smoothed random commands in lockstep and write a dataset per string length.
+    Collect(collect::CollectArgs),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +38,18 @@ fn main() -> ExitCode {
         }
         let clock = mission.clock()?;
         let seed = mission.launch()?.seed;
+        if let Some(Command::Collect(args)) = &cli.command {
+            let seed = args.seed.unwrap_or(seed);
+            for d in collect::collect(args, &cfg, &clock, &mission, seed)? {
+                println!(
+                    "wrote {}: {} transitions, payload untracked at {} ticks",
+                    d.path.display(),
+                    d.transitions,
+                    d.untracked
+                );
+            }
+            return Ok(ExitCode::SUCCESS);
+        }
         let shutdown = runtime::Shutdown::install()?;
         let bus = runtime::Bus::open(&bus_cfg, "sim_world")?;
         run::run(&cfg, &clock, seed, &bus, &shutdown)

@@ -205,3 +205,97 @@ fn a_bad_world_parameter_is_named() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sim_world.world.drone.tau_vs"), "{err}");
 }
+
+fn collect(dir: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mission = write_mission(dir, "lft_collect_", "[sim_world]\nduration_s = 1.0\n").unwrap();
+    Command::new(SIM_WORLD)
+        .arg("--config")
+        .arg(&mission)
+        .args([
+            "collect",
+            "--episodes",
+            "3",
+            "--ticks",
+            "20",
+            "--quiet",
+            "--out-dir",
+        ])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Every message of a dataset as (topic, JSON), in file order.
+fn messages(path: &std::path::Path) -> (Vec<(String, String)>, flight_log::LogSummary) {
+    let mut all = Vec::new();
+    let summary = flight_log::read_log(path, |m| {
+        all.push((
+            m.topic.to_owned(),
+            String::from_utf8_lossy(m.data).into_owned(),
+        ))
+    })
+    .unwrap();
+    (all, summary)
+}
+
+#[test]
+fn collect_writes_a_labelled_reproducible_dataset_per_string_length() {
+    let dir = TempDir::new("collect").unwrap();
+    let out = dir.path().join("data");
+    let run = collect(dir.path(), &out, &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    for (cm, label) in [(18, "-1"), (30, "1")] {
+        let path = out.join(format!("collect-{cm}cm-seed7.mcap"));
+        let (msgs, summary) = messages(&path);
+        assert!(summary.complete);
+        assert_eq!(summary.count(PAYLOAD_OBSERVATION.info.name), 60);
+        assert_eq!(summary.count(VELOCITY_COMMAND.info.name), 60);
+        assert_eq!(
+            summary.count("latent_flight/task_event"),
+            3,
+            "one per episode"
+        );
+        let dataset = &summary.metadata["dataset"];
+        assert_eq!(dataset["latent"], label);
+        let length: f64 = dataset["string_length_m"].parse().unwrap();
+        assert_eq!(length, f64::from(cm) / 100.0);
+        // Commands stay within ±0.8 of the range.
+        for (topic, json) in &msgs {
+            if topic == VELOCITY_COMMAND.info.name {
+                let v: serde_json::Value = serde_json::from_str(json).unwrap();
+                for axis in ["vx", "vy", "vz"] {
+                    let c = v[axis].as_f64().unwrap();
+                    assert!(c.abs() <= 0.8 + 1e-6, "{axis} = {c}");
+                }
+            }
+        }
+    }
+    // The same seed writes the same messages; an existing dataset is not overwritten.
+    let again = collect(dir.path(), &out, &[]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    let first = messages(&out.join("collect-30cm-seed7.mcap")).0;
+    let again = collect(dir.path(), &out, &["--force"]);
+    assert!(again.status.success());
+    assert_eq!(messages(&out.join("collect-30cm-seed7.mcap")).0, first);
+    let other = collect(dir.path(), &out, &["--force", "--seed", "8"]);
+    assert!(other.status.success());
+    assert_ne!(messages(&out.join("collect-30cm-seed8.mcap")).0, first);
+}
+
+#[test]
+fn collect_rejects_lengths_without_labels() {
+    let dir = TempDir::new("collect_bad").unwrap();
+    let run = collect(
+        dir.path(),
+        &dir.path().join("d"),
+        &["--lengths-m", "0.18,0.24,0.30"],
+    );
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("one label per length"));
+}

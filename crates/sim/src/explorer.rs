@@ -1,0 +1,98 @@
+//! [`RandomExplorer`]: the smoothed random velocity commands of data collection, steering
+//! back when the payload nears the edge of the image (or of the usable depth range).
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use shared_types::{PayloadObservation, TrackState};
+
+use crate::noise::{NoiseStreams, Stream};
+
+/// How the explorer moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplorerParams {
+    /// Largest command magnitude per axis (normalised).
+    pub max_command: f64,
+    /// Smoothing of successive random targets (0: white noise, towards 1: slow drift).
+    pub smoothing: f64,
+    /// Distance from the image edge at which steering back starts.
+    pub margin_px: f64,
+    /// Blob areas outside this range steer the drone back in depth.
+    pub area_range_px: (f64, f64),
+    /// Image size.
+    pub image_px: (f64, f64),
+}
+
+impl Default for ExplorerParams {
+    fn default() -> Self {
+        Self {
+            max_command: 0.8,
+            smoothing: 0.6,
+            margin_px: 90.0,
+            area_range_px: (90.0, 600.0),
+            image_px: (640.0, 480.0),
+        }
+    }
+}
+
+/// Generates one command per tick from the latest observation.
+#[derive(Debug, Clone)]
+pub struct RandomExplorer {
+    params: ExplorerParams,
+    rng: ChaCha8Rng,
+    command: [f64; 3],
+    last_seen: Option<(f64, f64, f64)>,
+}
+
+impl RandomExplorer {
+    /// An explorer drawing from the commands stream of `noise`.
+    pub fn new(params: ExplorerParams, noise: &NoiseStreams) -> Self {
+        Self {
+            params,
+            rng: noise.rng(Stream::Commands),
+            command: [0.0; 3],
+            last_seen: None,
+        }
+    }
+
+    /// The command (vx, vy, vz) for the tick of `obs`.
+    pub fn next(&mut self, obs: &PayloadObservation) -> [f64; 3] {
+        let p = &self.params;
+        let m = p.max_command;
+        let mut target = [0.0; 3];
+        for t in &mut target {
+            *t = self.rng.random_range(-m..=m);
+        }
+        if matches!(obs.track(), Some(TrackState::Stable | TrackState::Held)) {
+            self.last_seen = Some((
+                f64::from(obs.u_px),
+                f64::from(obs.v_px),
+                f64::from(obs.area_px),
+            ));
+        }
+        if let Some((u, v, area)) = self.last_seen {
+            let (w, h) = p.image_px;
+            // Steering overrides the random target on an axis when the payload is near an
+            // edge: vx moves u, vz moves v (up is towards v = 0), vy moves away (area falls).
+            if u < p.margin_px {
+                target[0] = m;
+            } else if u > w - p.margin_px {
+                target[0] = -m;
+            }
+            if v < p.margin_px {
+                target[2] = -m;
+            } else if v > h - p.margin_px {
+                target[2] = m;
+            }
+            if area > p.area_range_px.1 {
+                target[1] = m;
+            } else if area < p.area_range_px.0 {
+                target[1] = -m;
+            }
+        }
+        let a = p.smoothing;
+        for (c, t) in self.command.iter_mut().zip(target) {
+            *c = (a * *c + (1.0 - a) * t).clamp(-m, m);
+        }
+        self.command
+    }
+}

@@ -1,0 +1,240 @@
+//! `sim_world collect`: flies smoothed random commands in lockstep, in process, and writes one
+//! dataset per string length in the logger's format, with the true latent label in the
+//! file's metadata. Episodes are separated by `TaskEvent`s (`PathStart`, epoch = episode).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use flight_log::{LogWriter, RunMetadata, RUN_METADATA};
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use runtime::config::{ClockConfig, MissionFile};
+use shared_types::topics::{
+    DRONE_TELEMETRY, PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, TASK_EVENT, VELOCITY_COMMAND,
+};
+use shared_types::{
+    CommandSource, DroneTelemetry, PayloadObservation, SimGroundTruth, TaskEvent, TaskEventKind,
+    Text32, TrackState, VelocityCommand,
+};
+use sim::{ExplorerParams, NoiseStreams, RandomExplorer, SimWorld};
+
+use crate::run::SimWorldConfig;
+
+/// Name of the metadata record that describes a dataset.
+pub const DATASET_METADATA: &str = "dataset";
+
+/// Flags of `sim_world collect`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CollectArgs {
+    /// Directory for the datasets, relative to the working directory.
+    #[arg(long, default_value = "data")]
+    pub out_dir: PathBuf,
+    /// Episodes per string length.
+    #[arg(long, default_value_t = 67)]
+    pub episodes: u32,
+    /// Ticks (0.25 s each) per episode.
+    #[arg(long, default_value_t = 150)]
+    pub ticks: u32,
+    /// String lengths to collect, in metres.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.18, 0.30])]
+    pub lengths_m: Vec<f64>,
+    /// The latent label of each length, in the same order.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = [-1.0, 1.0])]
+    pub labels: Vec<f32>,
+    /// Seed (default: `[launch] seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Replace datasets that already exist.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// One dataset written.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// The file.
+    pub path: PathBuf,
+    /// Transitions (ticks) in it.
+    pub transitions: u64,
+    /// Ticks at which the payload was not tracked.
+    pub untracked: u64,
+}
+
+/// SplitMix64: derives independent episode seeds from the run's seed.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Writes the datasets; returns what was written.
+pub fn collect(
+    args: &CollectArgs,
+    cfg: &SimWorldConfig,
+    clock: &ClockConfig,
+    mission: &MissionFile,
+    seed: u64,
+) -> anyhow::Result<Vec<Dataset>> {
+    if args.lengths_m.len() != args.labels.len() {
+        bail!(
+            "--lengths-m has {} values but --labels has {}: give one label per length",
+            args.lengths_m.len(),
+            args.labels.len()
+        );
+    }
+    if args.episodes == 0 || args.ticks == 0 {
+        bail!("--episodes and --ticks must be at least 1");
+    }
+    std::fs::create_dir_all(&args.out_dir)
+        .with_context(|| format!("creating {}", args.out_dir.display()))?;
+    let total = u64::from(args.episodes) * args.lengths_m.len() as u64;
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "collect {msg} [{bar:30}] {pos}/{len} episodes, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let mut written = Vec::new();
+    for (d, (&length, &label)) in args.lengths_m.iter().zip(&args.labels).enumerate() {
+        let path = args
+            .out_dir
+            .join(format!("collect-{:.0}cm-seed{seed}.mcap", length * 100.0));
+        if path.exists() {
+            if !args.force {
+                bail!("{} exists: pass --force to replace it", path.display());
+            }
+            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+        }
+        bar.set_message(format!("{:.0} cm", length * 100.0));
+        let dataset = collect_one(
+            args, cfg, clock, mission, seed, d as u64, length, label, &path, &bar,
+        )
+        .with_context(|| format!("collecting {}", path.display()))?;
+        written.push(dataset);
+    }
+    bar.finish_and_clear();
+    Ok(written)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn collect_one(
+    args: &CollectArgs,
+    cfg: &SimWorldConfig,
+    clock: &ClockConfig,
+    mission: &MissionFile,
+    seed: u64,
+    index: u64,
+    length_m: f64,
+    label: f32,
+    path: &Path,
+    bar: &indicatif::ProgressBar,
+) -> anyhow::Result<Dataset> {
+    let mut params = cfg.world.clone();
+    params.drone.string_length_m = length_m;
+    params.latent = vec![label];
+    let mut log = LogWriter::create(path, 3)?;
+    let mut run = RunMetadata::new();
+    run.insert("config_path".into(), mission.path().display().to_string());
+    run.insert("config".into(), mission.text().to_owned());
+    run.insert("seed".into(), seed.to_string());
+    run.insert("tool".into(), "sim_world collect".into());
+    log.write_metadata(RUN_METADATA, &run)?;
+    let mut meta = RunMetadata::new();
+    meta.insert("latent".into(), label.to_string());
+    meta.insert("string_length_m".into(), length_m.to_string());
+    meta.insert(
+        "payload_mass_kg".into(),
+        params.drone.payload_mass_kg.to_string(),
+    );
+    meta.insert("episodes".into(), args.episodes.to_string());
+    meta.insert("ticks_per_episode".into(), args.ticks.to_string());
+    meta.insert("period_s".into(), clock.period_s.to_string());
+    meta.insert("source".into(), "simulator".into());
+    log.write_metadata(DATASET_METADATA, &meta)?;
+
+    let obs_ch = log.add_topic::<PayloadObservation>(&PAYLOAD_OBSERVATION.info)?;
+    let cmd_ch = log.add_topic::<VelocityCommand>(&VELOCITY_COMMAND.info)?;
+    let tel_ch = log.add_topic::<DroneTelemetry>(&DRONE_TELEMETRY.info)?;
+    let truth_ch = log.add_topic::<SimGroundTruth>(&SIM_GROUND_TRUTH.info)?;
+    let task_ch = log.add_topic::<TaskEvent>(&TASK_EVENT.info)?;
+
+    let period_ns = (clock.period_s * 1e9).round() as u64;
+    let mut step = 0u64;
+    let mut offset_ns = 0u64;
+    let mut untracked = 0u64;
+    for episode in 0..args.episodes {
+        let episode_seed = mix(seed ^ mix(index.wrapping_mul(1_000_003) + u64::from(episode)));
+        let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
+        // Start somewhere in view: x within ±0.6 m, depth ±0.3 m, height 1.0–1.5 m.
+        params.start_pos_m = [
+            rng.random_range(-0.6..=0.6),
+            rng.random_range(-0.3..=0.3),
+            rng.random_range(1.0..=1.5),
+        ];
+        let mut world = SimWorld::new(params.clone(), episode_seed)?;
+        world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
+        let origin_ns = offset_ns.saturating_sub(world.time_ns());
+        let mut explorer =
+            RandomExplorer::new(ExplorerParams::default(), &NoiseStreams::new(episode_seed));
+
+        let mut event = TaskEvent {
+            kind: TaskEventKind::PathStart.to_wire(),
+            task_epoch: episode,
+            label: Text32::new("collect episode"),
+            ..Default::default()
+        };
+        event.header.step = step;
+        event.header.stamp_ns = origin_ns + world.time_ns();
+        log.write(task_ch, &event, event.header.stamp_ns)?;
+        for _ in 0..args.ticks {
+            let t_ns = origin_ns + world.time_ns();
+            let mut out = world.tick_output(step);
+            out.observation.header.stamp_ns = t_ns;
+            out.telemetry.header.stamp_ns = t_ns;
+            out.truth.header.stamp_ns = t_ns;
+            if out.observation.track() == Some(TrackState::None) {
+                untracked += 1;
+            }
+            let c = explorer.next(&out.observation);
+            let mut command = VelocityCommand {
+                vx: c[0] as f32,
+                vy: c[1] as f32,
+                vz: c[2] as f32,
+                obs_step: step,
+                obs_frame_seq: out.observation.frame_seq,
+                deadline_ns: t_ns + period_ns,
+                // Exploration is neither the planner nor a failsafe: an operator's commands.
+                source: CommandSource::Manual.to_wire(),
+                ..Default::default()
+            };
+            command.header.step = step;
+            command.header.stamp_ns = t_ns;
+            log.write(obs_ch, &out.observation, t_ns)?;
+            log.write(tel_ch, &out.telemetry, t_ns)?;
+            log.write(truth_ch, &out.truth, t_ns)?;
+            log.write(cmd_ch, &command, t_ns)?;
+            world.advance(Vector3::new(c[0], c[1], c[2]), clock.period_s, |_| {});
+            step += 1;
+        }
+        offset_ns = origin_ns + world.time_ns() + period_ns;
+        log.flush()?;
+        bar.inc(1);
+    }
+    log.finish()?;
+    Ok(Dataset {
+        path: path.to_path_buf(),
+        transitions: step,
+        untracked,
+    })
+}
