@@ -12,6 +12,7 @@ mod camera;
 mod explorer;
 mod noise;
 mod payload_drone;
+mod render;
 mod rk4;
 mod tello_emulator;
 mod world;
@@ -22,6 +23,7 @@ pub use noise::{NoiseStreams, Stream};
 pub use payload_drone::{
     DroneMode, ParamError, PayloadDrone, PayloadDroneParams, PayloadDroneState, G_MPS2,
 };
+pub use render::{Frame, FrameRenderer, RenderParams};
 pub use rk4::rk4_step;
 pub use tello_emulator::{EmulatorConfig, EmulatorError, EmulatorStats, Faults, TelloEmulator};
 pub use world::{SimWorld, SimWorldParams, TickOutput, WorldError};

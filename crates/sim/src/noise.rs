@@ -20,6 +20,8 @@ pub enum Stream {
     Commands = 5,
     /// Faults the Tello emulator injects.
     Faults = 6,
+    /// Sensor noise of rendered frames.
+    Pixels = 7,
 }
 
 /// The run's seed, from which every stream derives.
