@@ -96,8 +96,8 @@ impl FrameRenderer {
                     [190, 192, 186]
                 };
                 let i = ((y * w + x) * 3) as usize;
-                for c in 0..3 {
-                    self.background[i + c] = (base[c] + stain - 4 * c as i32).clamp(0, 255) as u8;
+                for (c, (out, b)) in self.background[i..i + 3].iter_mut().zip(base).enumerate() {
+                    *out = (b + stain - 4 * c as i32).clamp(0, 255) as u8;
                 }
             }
         }
@@ -145,9 +145,9 @@ impl FrameRenderer {
                         // Lambert-ish shading: the sphere is lit from the upper left.
                         let (dx, dy) = ((x as f64 + 0.5 - cu) / r, (y as f64 + 0.5 - cv) / r);
                         let shade = (0.85 - 0.15 * (dx + dy)).clamp(0.6, 1.0) as f32;
-                        for c in 0..3 {
-                            let col = f32::from(p.payload_rgb[c]) * shade;
-                            rgb[c] = rgb[c] * (1.0 - cover as f32) + col * cover as f32;
+                        for (v, col) in rgb.iter_mut().zip(p.payload_rgb) {
+                            let col = f32::from(col) * shade;
+                            *v = *v * (1.0 - cover as f32) + col * cover as f32;
                         }
                     }
                 }
@@ -158,8 +158,8 @@ impl FrameRenderer {
                 let n = (f32::from(self.noise_bytes[k]) + f32::from(self.noise_bytes[k + 1])
                     - 255.0)
                     * (sigma / 104.2);
-                for c in 0..3 {
-                    self.frame.rgb[i + c] = (rgb[c] * g + n).round().clamp(0.0, 255.0) as u8;
+                for (out, v) in self.frame.rgb[i..i + 3].iter_mut().zip(rgb) {
+                    *out = (v * g + n).round().clamp(0.0, 255.0) as u8;
                 }
             }
         }

@@ -38,8 +38,10 @@ fn the_rendered_blob_matches_the_projection_within_half_a_pixel_and_5_percent() 
         (Vector3::new(0.41, -0.8, 0.72), 1.2),
         (Vector3::new(1.1, 1.5, 1.6), 1.0),
     ] {
-        let mut params = RenderParams::default();
-        params.light_gain = gain;
+        let params = RenderParams {
+            light_gain: gain,
+            ..Default::default()
+        };
         let mut r2 = FrameRenderer::new(params, Camera::new(cam.clone()), &NoiseStreams::new(3));
         let (frame, truth) = r2.render(&p);
         let truth = truth.expect("in view");
