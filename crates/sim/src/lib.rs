@@ -1,6 +1,7 @@
 //! The simulator that replaces the drone and the camera: a Tello-like quadcopter with a
 //! payload on a string ([`PayloadDrone`]), an external pinhole camera with a tracker-like
 //! noise model ([`Camera`], [`TrackerModel`]), seeded noise streams ([`NoiseStreams`]), and
+//! [`Quadcopter`] (the report's 12-D Crazyflie-like experiment with extra payload mass),
 //! [`SimWorld`], which advances them in control ticks and produces the wire messages a real
 //! camera tracker and Tello link would, and [`TelloEmulator`], the drone's UDP side.
 //!
@@ -12,6 +13,7 @@ mod camera;
 mod explorer;
 mod noise;
 mod payload_drone;
+mod quadcopter;
 mod render;
 mod rk4;
 mod tello_emulator;
@@ -23,6 +25,7 @@ pub use noise::{NoiseStreams, Stream};
 pub use payload_drone::{
     DroneMode, ParamError, PayloadDrone, PayloadDroneParams, PayloadDroneState, G_MPS2,
 };
+pub use quadcopter::{Quadcopter, QuadcopterParams, QuadcopterState};
 pub use render::{Frame, FrameRenderer, RenderParams};
 pub use rk4::rk4_step;
 pub use tello_emulator::{EmulatorConfig, EmulatorError, EmulatorStats, Faults, TelloEmulator};
