@@ -9,7 +9,7 @@
 //!
 //! Messages: [`PayloadObservation`], [`DroneTelemetry`], [`VelocityCommand`],
 //! [`LatentEstimate`], [`PlanDiagnostics`], [`Waypoints`], [`TaskEvent`], [`Health`],
-//! [`SimGroundTruth`]. Velocities in [`VelocityCommand`] are normalised to −1..1; everything
+//! [`SimGroundTruth`], [`QuadcopterSample`]. Velocities in [`VelocityCommand`] are normalised to −1..1; everything
 //! else carries its unit in its name (`u_px`, `area_px`, `stamp_ns`, `vx_mps`).
 #![warn(missing_docs)]
 
@@ -26,6 +26,7 @@ mod latent;
 mod message;
 mod observation;
 mod plan;
+mod quadcopter;
 mod task;
 mod telemetry;
 mod text;
@@ -39,6 +40,7 @@ pub use latent::{LatentEstimate, MAX_LATENT_DIMS};
 pub use message::{Header, WireMessage};
 pub use observation::{PayloadObservation, TrackState};
 pub use plan::{PlanDiagnostics, Waypoints, MAX_HORIZON, MAX_PATH_POINTS};
+pub use quadcopter::QuadcopterSample;
 pub use task::{TaskEvent, TaskEventKind};
 pub use telemetry::{DroneTelemetry, FlightState, LinkState};
 pub use text::Text32;

@@ -5,8 +5,8 @@ use core::marker::PhantomData;
 use core::time::Duration;
 
 use crate::{
-    DroneTelemetry, Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth,
-    TaskEvent, VelocityCommand, Waypoints, WireMessage,
+    DroneTelemetry, Health, LatentEstimate, PayloadObservation, PlanDiagnostics, QuadcopterSample,
+    SimGroundTruth, TaskEvent, VelocityCommand, Waypoints, WireMessage,
 };
 
 /// Largest receive buffer any subscriber may ask for (the logger asks for all of it).
@@ -110,6 +110,8 @@ topic_table! {
     HEALTH: Health = ("latent_flight/health", 1.0, 3000, 0);
     /// Simulator ground truth, for evaluation only.
     SIM_GROUND_TRUTH: SimGroundTruth = ("latent_flight/sim_ground_truth", 4.0, 0, 0);
+    /// The 12-D quadcopter experiment's samples (simulation and its datasets only).
+    SIM_QUADCOPTER: QuadcopterSample = ("latent_flight/sim_quadcopter", 20.0, 0, 0);
 }
 
 /// The topic with this service name, if any.

@@ -17,6 +17,7 @@ fn expected_layout<T: WireMessage>() -> (usize, usize) {
         "latent_flight::TaskEvent::v1" => (64, 8),
         "latent_flight::Health::v1" => (104, 8),
         "latent_flight::SimGroundTruth::v1" => (112, 8),
+        "latent_flight::QuadcopterSample::v1" => (104, 8),
         other => panic!("no expected layout for {other}"),
     }
 }
@@ -86,7 +87,7 @@ fn every_topic_type_has_a_fixed_padding_free_self_described_layout() {
     let mut check = LayoutCheck { checked: 0 };
     visit_topics(&mut check);
     assert_eq!(check.checked, ALL_TOPICS.len());
-    assert_eq!(ALL_TOPICS.len(), 9);
+    assert_eq!(ALL_TOPICS.len(), 10);
 }
 
 #[test]

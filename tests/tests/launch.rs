@@ -79,7 +79,11 @@ fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
     assert!(out.status.success(), "{stdout}\n{stderr}");
 
     let sent = sent_counts(&stdout);
-    assert_eq!(sent.len(), 9, "{stdout}");
+    assert_eq!(
+        sent.len(),
+        shared_types::topics::ALL_TOPICS.len(),
+        "{stdout}"
+    );
     let log = log_path(&stdout);
     assert!(
         log.starts_with(tmp.path().join("logs")),

@@ -65,7 +65,7 @@ pub struct Dataset {
 }
 
 /// SplitMix64: derives independent episode seeds from the run's seed.
-fn mix(mut z: u64) -> u64 {
+pub(crate) fn mix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -92,30 +92,16 @@ pub fn collect(
     }
     std::fs::create_dir_all(&args.out_dir)
         .with_context(|| format!("creating {}", args.out_dir.display()))?;
-    let total = u64::from(args.episodes) * args.lengths_m.len() as u64;
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(total)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "collect {msg} [{bar:30}] {pos}/{len} episodes, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = progress_bar(
+        u64::from(args.episodes) * args.lengths_m.len() as u64,
+        args.quiet,
     );
     let mut written = Vec::new();
     for (d, (&length, &label)) in args.lengths_m.iter().zip(&args.labels).enumerate() {
         let path = args
             .out_dir
             .join(format!("collect-{:.0}cm-seed{seed}.mcap", length * 100.0));
-        if path.exists() {
-            if !args.force {
-                bail!("{} exists: pass --force to replace it", path.display());
-            }
-            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
-        }
+        make_room(&path, args.force)?;
         bar.set_message(format!("{:.0} cm", length * 100.0));
         let dataset = collect_one(
             args, cfg, clock, mission, seed, d as u64, length, label, &path, &bar,
@@ -125,6 +111,44 @@ pub fn collect(
     }
     bar.finish_and_clear();
     Ok(written)
+}
+
+/// A progress bar over `episodes`, hidden when `quiet`.
+pub(crate) fn progress_bar(episodes: u64, quiet: bool) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(episodes)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "collect {msg} [{bar:30}] {pos}/{len} episodes, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Refuses to overwrite an existing dataset unless `force`, which removes it.
+pub(crate) fn make_room(path: &Path, force: bool) -> anyhow::Result<()> {
+    if path.exists() {
+        if !force {
+            bail!("{} exists: pass --force to replace it", path.display());
+        }
+        std::fs::remove_file(path).with_context(|| format!("removing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// The `run` metadata record of a dataset.
+pub(crate) fn run_metadata(mission: &MissionFile, seed: u64, tool: &str) -> RunMetadata {
+    let mut run = RunMetadata::new();
+    run.insert("config_path".into(), mission.path().display().to_string());
+    run.insert("config".into(), mission.text().to_owned());
+    run.insert("seed".into(), seed.to_string());
+    run.insert("tool".into(), tool.to_owned());
+    run
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -144,12 +168,10 @@ fn collect_one(
     params.drone.string_length_m = length_m;
     params.latent = vec![label];
     let mut log = LogWriter::create(path, 3)?;
-    let mut run = RunMetadata::new();
-    run.insert("config_path".into(), mission.path().display().to_string());
-    run.insert("config".into(), mission.text().to_owned());
-    run.insert("seed".into(), seed.to_string());
-    run.insert("tool".into(), "sim_world collect".into());
-    log.write_metadata(RUN_METADATA, &run)?;
+    log.write_metadata(
+        RUN_METADATA,
+        &run_metadata(mission, seed, "sim_world collect"),
+    )?;
     let mut meta = RunMetadata::new();
     meta.insert("latent".into(), label.to_string());
     meta.insert("string_length_m".into(), length_m.to_string());

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod collect;
+mod collect_quad;
 mod run;
 
 #[derive(Debug, Parser)]
@@ -25,6 +26,9 @@ struct Cli {
 enum Command {
     /// Fly smoothed random commands in lockstep and write a dataset per string length.
     Collect(collect::CollectArgs),
+    /// Fly the 12-D quadcopter with random set-points and write a dataset per payload mass
+    /// (the report's mass experiment).
+    CollectQuad(collect_quad::CollectQuadArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +51,13 @@ fn main() -> ExitCode {
                     d.transitions,
                     d.untracked
                 );
+            }
+            return Ok(ExitCode::SUCCESS);
+        }
+        if let Some(Command::CollectQuad(args)) = &cli.command {
+            let seed = args.seed.unwrap_or(seed);
+            for d in collect_quad::collect_quad(args, &mission, seed)? {
+                println!("wrote {}: {} transitions", d.path.display(), d.transitions);
             }
             return Ok(ExitCode::SUCCESS);
         }

@@ -299,3 +299,56 @@ fn collect_rejects_lengths_without_labels() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("one label per length"));
 }
+
+#[test]
+fn collect_quad_writes_a_labelled_dataset_per_payload_mass() {
+    let dir = TempDir::new("collect_quad").unwrap();
+    let mission =
+        write_mission(dir.path(), "lft_cquad_", "[sim_world]\nduration_s = 1.0\n").unwrap();
+    let out = dir.path().join("data");
+    let run = Command::new(SIM_WORLD)
+        .arg("--config")
+        .arg(&mission)
+        .args([
+            "collect-quad",
+            "--episodes",
+            "2",
+            "--steps",
+            "30",
+            "--quiet",
+        ])
+        .args(["--masses-kg", "0,0.1", "--labels", "-1,1", "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut speeds = Vec::new();
+    for (grams, label) in [(0, "-1"), (100, "1")] {
+        let (msgs, summary) = messages(&out.join(format!("collect-quad-{grams}g-seed7.mcap")));
+        assert_eq!(summary.count("latent_flight/sim_quadcopter"), 60);
+        assert_eq!(summary.metadata["dataset"]["latent"], label);
+        let mut peak: f64 = 0.0;
+        for (topic, json) in &msgs {
+            if topic == "latent_flight/sim_quadcopter" {
+                let v: serde_json::Value = serde_json::from_str(json).unwrap();
+                assert_eq!(
+                    v["payload_mass_kg"].as_f64().unwrap(),
+                    f64::from(grams) / 1000.0
+                );
+                let vel = &v["vel_mps"];
+                let s = (0..3)
+                    .map(|i| vel[i].as_f64().unwrap().powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                peak = peak.max(s);
+            }
+        }
+        speeds.push(peak);
+    }
+    // The same random set-points, but the heavier vehicle flies a different course.
+    assert!((speeds[0] - speeds[1]).abs() > 0.01, "{speeds:?}");
+}
