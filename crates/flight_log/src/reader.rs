@@ -92,7 +92,7 @@ pub fn read_log(
     })?;
 
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-    let mut channels: BTreeMap<u16, (ChannelSummary, u16)> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, ChannelSummary> = BTreeMap::new();
     let mut summary = LogSummary {
         path: path.to_path_buf(),
         channels: Vec::new(),
@@ -116,17 +116,14 @@ pub fn read_log(
             }
             mcap::records::Record::Channel(c) => {
                 let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                channels.entry(c.id).or_insert((
-                    ChannelSummary {
-                        topic: c.topic,
-                        schema,
-                        messages: 0,
-                    },
-                    c.schema_id,
-                ));
+                channels.entry(c.id).or_insert(ChannelSummary {
+                    topic: c.topic,
+                    schema,
+                    messages: 0,
+                });
             }
             mcap::records::Record::Message { header, data } => {
-                let Some((channel, _)) = channels.get_mut(&header.channel_id) else {
+                let Some(channel) = channels.get_mut(&header.channel_id) else {
                     summary.damage =
                         Some(format!("message on unknown channel {}", header.channel_id));
                     break;
@@ -154,7 +151,7 @@ pub fn read_log(
             _ => {}
         }
     }
-    summary.channels = channels.into_values().map(|(c, _)| c).collect();
+    summary.channels = channels.into_values().collect();
     Ok(summary)
 }
 
