@@ -1,0 +1,108 @@
+//! The probabilistic head of PETS: the network's second half of outputs is a raw
+//! log-variance, soft-bounded by learnable limits, and the loss is the Gaussian negative
+//! log-likelihood with a penalty on the limits (Chua et al. 2018; mbrl-lib's
+//! `GaussianMLP`): per member, mean over rows and dimensions of
+//! `(y − μ)² e^{−lv} + lv`, summed over members, plus `0.01 · (Σ max − Σ min)`.
+
+/// Learnable soft bounds of the log-variance, one pair per output dimension, shared by all
+/// members.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogVarBounds {
+    /// Upper bounds (initially 0.5).
+    pub max: Vec<f32>,
+    /// Lower bounds (initially −10).
+    pub min: Vec<f32>,
+}
+
+/// Weight of the bound penalty.
+pub const BOUND_PENALTY: f32 = 0.01;
+
+impl LogVarBounds {
+    /// The initial bounds for `dims` outputs.
+    pub fn initial(dims: usize) -> Self {
+        Self {
+            max: vec![0.5; dims],
+            min: vec![-10.0; dims],
+        }
+    }
+
+    /// All zero (for use as a gradient).
+    pub fn zeros(dims: usize) -> Self {
+        Self {
+            max: vec![0.0; dims],
+            min: vec![0.0; dims],
+        }
+    }
+
+    /// The bounded log-variance of a raw output in dimension `d`, with its derivatives with
+    /// respect to the raw value, the upper and the lower bound.
+    #[inline]
+    pub fn bound(&self, d: usize, raw: f32) -> (f32, f32, f32, f32) {
+        let (max, min) = (self.max[d], self.min[d]);
+        let a = max - raw;
+        let lv1 = max - softplus(a);
+        let s1 = sigmoid(a);
+        let b = lv1 - min;
+        let lv = min + softplus(b);
+        let s2 = sigmoid(b);
+        // lv = min + sp(max − sp(max − raw) − min)
+        (lv, s2 * s1, s2 * (1.0 - s1), 1.0 - s2)
+    }
+}
+
+fn softplus(x: f32) -> f32 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// Loss and gradients of the Gaussian NLL.
+///
+/// `output` is the network output, `members × rows × 2d` (mean first, then raw log-variance
+/// per row); `target` is `members × rows × d`. Writes the gradient w.r.t. `output` into
+/// `d_output` and adds the bounds' gradient (penalty included) into `d_bounds`. Returns the
+/// loss.
+pub fn gaussian_nll(
+    output: &[f32],
+    target: &[f32],
+    members: usize,
+    bounds: &LogVarBounds,
+    d_output: &mut [f32],
+    d_bounds: &mut LogVarBounds,
+) -> f32 {
+    let d = bounds.max.len();
+    let rows = target.len() / (members * d).max(1);
+    assert_eq!(target.len(), members * rows * d, "target size");
+    assert_eq!(output.len(), 2 * target.len(), "output size");
+    assert_eq!(d_output.len(), output.len(), "d_output size");
+    let scale = 1.0 / (rows * d) as f32;
+    let mut loss = 0.0f64;
+    for (r, (out, y)) in output
+        .chunks_exact(2 * d)
+        .zip(target.chunks_exact(d))
+        .enumerate()
+    {
+        let g = &mut d_output[r * 2 * d..(r + 1) * 2 * d];
+        for j in 0..d {
+            let (mu, raw) = (out[j], out[d + j]);
+            let (lv, dlv_raw, dlv_max, dlv_min) = bounds.bound(j, raw);
+            let inv_var = (-lv).exp();
+            let err = y[j] - mu;
+            loss += f64::from((err * err * inv_var + lv) * scale);
+            g[j] = -2.0 * err * inv_var * scale;
+            let dl_dlv = (1.0 - err * err * inv_var) * scale;
+            g[d + j] = dl_dlv * dlv_raw;
+            d_bounds.max[j] += dl_dlv * dlv_max;
+            d_bounds.min[j] += dl_dlv * dlv_min;
+        }
+    }
+    let mut penalty = 0.0;
+    for j in 0..d {
+        penalty += BOUND_PENALTY * (bounds.max[j] - bounds.min[j]);
+        d_bounds.max[j] += BOUND_PENALTY;
+        d_bounds.min[j] -= BOUND_PENALTY;
+    }
+    loss as f32 + penalty
+}

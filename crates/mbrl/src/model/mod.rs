@@ -1,0 +1,5 @@
+//! The dynamics model: the ensemble network and its probabilistic head.
+
+pub mod ensemble_mlp;
+pub mod fast_exp;
+pub mod gaussian_nll;
