@@ -3,3 +3,6 @@
 pub mod ensemble_mlp;
 pub mod fast_exp;
 pub mod gaussian_nll;
+pub mod normalizer;
+pub mod probabilistic_ensemble;
+pub mod trainer;

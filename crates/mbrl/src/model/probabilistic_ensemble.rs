@@ -1,0 +1,80 @@
+//! [`ProbabilisticEnsemble`]: the PETS dynamics model, an ensemble of Gaussian MLPs that
+//! predict the change of the observation from z-scored inputs.
+
+use crate::model::ensemble_mlp::{EnsembleMlp, EnsembleShape, Workspace};
+use crate::model::gaussian_nll::LogVarBounds;
+use crate::model::normalizer::Normalizer;
+
+/// The network, its log-variance bounds and its input normaliser.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbabilisticEnsemble {
+    /// The B networks; outputs are `2 × output_dim` (mean, raw log-variance).
+    pub net: EnsembleMlp,
+    /// Soft log-variance bounds.
+    pub bounds: LogVarBounds,
+    /// Input z-scoring.
+    pub input_norm: Normalizer,
+    /// Members ranked best by hold-out error, best first (all members until trained).
+    pub elites: Vec<usize>,
+}
+
+impl ProbabilisticEnsemble {
+    /// An initialised ensemble for `input_dim` inputs and `output_dim` predicted dimensions.
+    pub fn new(
+        members: usize,
+        input_dim: usize,
+        hidden: Vec<usize>,
+        output_dim: usize,
+        activation: crate::model::ensemble_mlp::Activation,
+        uniform: impl FnMut() -> f32,
+    ) -> Self {
+        let shape = EnsembleShape {
+            members,
+            input_dim,
+            hidden,
+            output_dim: 2 * output_dim,
+            activation,
+        };
+        Self {
+            net: EnsembleMlp::init(shape, uniform),
+            bounds: LogVarBounds::initial(output_dim),
+            input_norm: Normalizer::identity(input_dim),
+            elites: (0..members).collect(),
+        }
+    }
+
+    /// Members.
+    pub fn members(&self) -> usize {
+        self.net.shape().members
+    }
+
+    /// Raw input width.
+    pub fn input_dim(&self) -> usize {
+        self.net.shape().input_dim
+    }
+
+    /// Predicted dimensions.
+    pub fn output_dim(&self) -> usize {
+        self.bounds.max.len()
+    }
+
+    /// Normalises member-major raw inputs into `out` (same layout).
+    pub fn normalise(&self, raw: &[f32], out: &mut [f32]) {
+        let d = self.input_dim();
+        for (r, o) in raw.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            self.input_norm.apply(r, o);
+        }
+    }
+
+    /// Mean and bounded log-variance of each member's prediction for the normalised inputs
+    /// already in the workspace's last forward pass, written as `members × rows × d` each.
+    pub fn split_output(&self, ws: &Workspace, mean: &mut [f32], logvar: &mut [f32]) {
+        let d = self.output_dim();
+        for (r, out) in ws.output().chunks_exact(2 * d).enumerate() {
+            for j in 0..d {
+                mean[r * d + j] = out[j];
+                logvar[r * d + j] = self.bounds.bound(j, out[d + j]).0;
+            }
+        }
+    }
+}
