@@ -35,6 +35,7 @@ fn linear_data(rows: usize, seed: u64) -> Transitions {
         targets,
         input_dim: 3,
         target_dim: 2,
+        tasks: Vec::new(),
     }
 }
 

@@ -16,6 +16,10 @@ pub struct ProbabilisticEnsemble {
     pub input_norm: Normalizer,
     /// Members ranked best by hold-out error, best first (all members until trained).
     pub elites: Vec<usize>,
+    /// Latent dimensions: the last inputs of the network are z (0: no latent).
+    pub latent_dims: usize,
+    /// The training tasks' posteriors, after meta-training (empty without latent).
+    pub latents: Vec<crate::model::latent::Gaussian>,
 }
 
 impl ProbabilisticEnsemble {
@@ -40,7 +44,15 @@ impl ProbabilisticEnsemble {
             bounds: LogVarBounds::initial(output_dim),
             input_norm: Normalizer::identity(input_dim),
             elites: (0..members).collect(),
+            latent_dims: 0,
+            latents: Vec::new(),
         }
+    }
+
+    /// Declares the last `dims` of the inputs as the latent z.
+    pub fn with_latent(mut self, dims: usize) -> Self {
+        self.latent_dims = dims.min(self.input_dim());
+        self
     }
 
     /// Members.

@@ -5,8 +5,11 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use rand_distr::{Distribution, StandardNormal};
+
 use crate::model::ensemble_mlp::{EnsembleMlp, Workspace};
 use crate::model::gaussian_nll::{gaussian_nll, LogVarBounds};
+use crate::model::latent::{Gaussian, LatentTraining};
 use crate::model::normalizer::Normalizer;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::optim::adam::Adam;
@@ -22,6 +25,8 @@ pub struct Transitions {
     pub input_dim: usize,
     /// Target width.
     pub target_dim: usize,
+    /// Task index of each row (meta-training with latent variables); empty otherwise.
+    pub tasks: Vec<u32>,
 }
 
 impl Transitions {
@@ -48,8 +53,10 @@ pub struct TrainConfig {
     pub patience: usize,
     /// Members kept as elites.
     pub elites: usize,
-    /// Seed of the split, the bootstrap and the batch order.
+    /// Seed of the split, the bootstrap, the batch order and the latent samples.
     pub seed: u64,
+    /// Latent meta-training (the ELBO); `None` trains a model without latent.
+    pub latent: Option<LatentTraining>,
 }
 
 impl Default for TrainConfig {
@@ -63,6 +70,7 @@ impl Default for TrainConfig {
             patience: 8,
             elites: 5,
             seed: 1,
+            latent: None,
         }
     }
 }
@@ -91,6 +99,9 @@ pub enum TrainError {
         /// The batch size.
         batch: usize,
     },
+    /// Task indices are missing, or name a task the latent settings do not have.
+    #[error("task labels: {0}")]
+    Tasks(String),
     /// A value of the data is NaN or infinite.
     #[error("{what} row {row}, column {column} is not finite")]
     NonFinite {
@@ -178,8 +189,12 @@ fn evaluate(
     (nll, se)
 }
 
-/// Trains `model` on `data`; the input normaliser is fitted to the training rows. Returns
-/// with the weights of the best hold-out epoch; deterministic for a seed.
+/// Trains `model` on `data`; the input normaliser is fitted to the training rows. With
+/// `cfg.latent`, meta-trains the ELBO: every row's z (the model's last inputs) is sampled
+/// from its task's posterior by reparameterisation, the network and the posteriors are
+/// optimised together, and the posteriors end up in `model.latents`. Returns with the
+/// weights of the best hold-out epoch (hold-out rows use their task's posterior mean);
+/// deterministic for a seed.
 pub fn train(
     model: &mut ProbabilisticEnsemble,
     data: &Transitions,
@@ -187,11 +202,13 @@ pub fn train(
     mut on_epoch: impl FnMut(&EpochReport),
 ) -> Result<TrainReport, TrainError> {
     let (din, d, m) = (model.input_dim(), model.output_dim(), model.members());
-    if data.input_dim != din {
+    let dz = cfg.latent.as_ref().map_or(0, |l| l.dims);
+    let f = din.saturating_sub(dz);
+    if data.input_dim != f || dz > din {
         return Err(TrainError::Shape {
             what: "input",
             data: data.input_dim,
-            model: din,
+            model: f,
         });
     }
     if data.target_dim != d {
@@ -201,7 +218,7 @@ pub fn train(
             model: d,
         });
     }
-    for (what, values, width) in [("input", &data.inputs, din), ("target", &data.targets, d)] {
+    for (what, values, width) in [("input", &data.inputs, f), ("target", &data.targets, d)] {
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(TrainError::NonFinite {
                 what,
@@ -211,6 +228,23 @@ pub fn train(
         }
     }
     let n = data.rows();
+    let mut posteriors: Vec<Gaussian> = Vec::new();
+    if let Some(latent) = &cfg.latent {
+        if data.tasks.len() != n {
+            return Err(TrainError::Tasks(format!(
+                "{} task indices for {n} rows",
+                data.tasks.len()
+            )));
+        }
+        let tasks = latent.tasks();
+        if let Some(t) = data.tasks.iter().find(|&&t| t as usize >= tasks) {
+            return Err(TrainError::Tasks(format!(
+                "task {t}, but only {tasks} are configured"
+            )));
+        }
+        posteriors = latent.initial_posteriors();
+        model.latent_dims = dz;
+    }
     let b = cfg.batch_size.max(1);
     let n_hold = ((n as f32 * cfg.holdout_fraction).round() as usize).max(1);
     if n < b + n_hold {
@@ -224,12 +258,17 @@ pub fn train(
     let mut order: Vec<usize> = (0..n).collect();
     order.shuffle(&mut rng);
     let (hold_idx, train_idx) = order.split_at(n_hold);
+    let task_of = |i: usize| data.tasks.get(i).map_or(0, |&t| t as usize);
 
-    let mut train_inputs = Vec::with_capacity(train_idx.len() * din);
+    // z-score the features; z itself enters as it is.
+    let mut train_inputs = Vec::with_capacity(train_idx.len() * f);
     for &i in train_idx {
-        train_inputs.extend_from_slice(&data.inputs[i * din..(i + 1) * din]);
+        train_inputs.extend_from_slice(&data.inputs[i * f..(i + 1) * f]);
     }
-    model.input_norm = Normalizer::fit(&train_inputs, din);
+    let feature_norm = Normalizer::fit(&train_inputs, f);
+    model.input_norm = Normalizer::identity(din);
+    model.input_norm.mean[..f].copy_from_slice(&feature_norm.mean);
+    model.input_norm.std[..f].copy_from_slice(&feature_norm.std);
 
     let mut holdout = Holdout {
         rows: n_hold,
@@ -239,13 +278,24 @@ pub fn train(
     for member in 0..m {
         for (r, &i) in hold_idx.iter().enumerate() {
             let k = member * n_hold + r;
-            model.input_norm.apply(
-                &data.inputs[i * din..(i + 1) * din],
-                &mut holdout.inputs[k * din..(k + 1) * din],
+            feature_norm.apply(
+                &data.inputs[i * f..(i + 1) * f],
+                &mut holdout.inputs[k * din..k * din + f],
             );
             holdout.targets[k * d..(k + 1) * d].copy_from_slice(&data.targets[i * d..(i + 1) * d]);
         }
     }
+    let set_holdout_z = |holdout: &mut Holdout, posteriors: &[Gaussian]| {
+        for member in 0..m {
+            for (r, &i) in hold_idx.iter().enumerate() {
+                let k = member * n_hold + r;
+                if let Some(q) = posteriors.get(task_of(i)) {
+                    holdout.inputs[k * din + f..(k + 1) * din].copy_from_slice(&q.mean);
+                }
+            }
+        }
+    };
+    set_holdout_z(&mut holdout, &posteriors);
 
     // Each member trains on its own bootstrap resample of the training rows.
     let mut bootstrap: Vec<Vec<usize>> = (0..m)
@@ -261,9 +311,16 @@ pub fn train(
     let mut ws_eval = Workspace::new(&shape, n_hold);
     let mut batch_in = vec![0.0f32; m * b * din];
     let mut batch_y = vec![0.0f32; m * b * d];
+    let mut batch_task = vec![0usize; m * b];
+    let mut batch_eps = vec![0.0f32; m * b * dz];
     let mut d_out = vec![0.0f32; m * b * 2 * d];
+    let mut d_in = vec![0.0f32; m * b * din];
     let mut grads = EnsembleMlp::zeros(shape.clone());
     let mut d_bounds = LogVarBounds::zeros(d);
+    let mut d_post: Vec<Gaussian> = posteriors
+        .iter()
+        .map(|q| Gaussian::prior(q.dims()))
+        .collect();
     let mut sizes: Vec<usize> = Vec::new();
     let mut decay: Vec<f32> = Vec::new();
     for l in &model.net.layers {
@@ -273,11 +330,19 @@ pub fn train(
     sizes.extend([d, d]);
     decay.extend([0.0, 0.0]);
     let mut adam = Adam::new(cfg.lr, &sizes);
+    let mut adam_z = Adam::new(cfg.lr, &vec![dz; 2 * posteriors.len()]);
+    let mut share = vec![0.0f32; posteriors.len()];
 
     let (_, se0) = evaluate(model, &holdout, &mut ws_eval);
     let score =
         |se: &[Vec<f64>]| se.iter().map(|s| s.iter().sum::<f64>()).sum::<f64>() / (m * d) as f64;
-    let mut best = (model.net.clone(), model.bounds.clone(), score(&se0), 0usize);
+    let mut best = (
+        model.net.clone(),
+        model.bounds.clone(),
+        posteriors.clone(),
+        score(&se0),
+        0usize,
+    );
     let mut since_best = 0;
     let mut epochs = 0;
     for epoch in 1..=cfg.max_epochs {
@@ -291,17 +356,24 @@ pub fn train(
             for (member, rows) in bootstrap.iter().enumerate() {
                 for (r, &i) in rows[s * b..(s + 1) * b].iter().enumerate() {
                     let k = member * b + r;
-                    model.input_norm.apply(
-                        &data.inputs[i * din..(i + 1) * din],
-                        &mut batch_in[k * din..(k + 1) * din],
-                    );
+                    let row = &mut batch_in[k * din..(k + 1) * din];
+                    feature_norm.apply(&data.inputs[i * f..(i + 1) * f], &mut row[..f]);
+                    let t = task_of(i);
+                    batch_task[k] = t;
+                    if let Some(q) = posteriors.get(t) {
+                        for j in 0..dz {
+                            let e: f32 = StandardNormal.sample(&mut rng);
+                            batch_eps[k * dz + j] = e;
+                            row[f + j] = q.mean[j] + e * q.sigma(j);
+                        }
+                    }
                     batch_y[k * d..(k + 1) * d].copy_from_slice(&data.targets[i * d..(i + 1) * d]);
                 }
             }
             model.net.forward(&batch_in, &mut ws);
             d_bounds.max.fill(0.0);
             d_bounds.min.fill(0.0);
-            let loss = gaussian_nll(
+            let mut loss = gaussian_nll(
                 ws.output(),
                 &batch_y,
                 m,
@@ -309,12 +381,62 @@ pub fn train(
                 &mut d_out,
                 &mut d_bounds,
             );
+            grads.fill_zero();
+            let want_z = !posteriors.is_empty();
+            model.net.backward(
+                &mut ws,
+                &d_out,
+                Some(&mut grads),
+                want_z.then_some(&mut d_in[..]),
+            );
+            if let Some(latent) = &cfg.latent {
+                for g in &mut d_post {
+                    g.mean.fill(0.0);
+                    g.log_sigma.fill(0.0);
+                }
+                share.fill(0.0);
+                for k in 0..m * b {
+                    let (t, q, g) = (
+                        batch_task[k],
+                        &posteriors[batch_task[k]],
+                        &mut d_post[batch_task[k]],
+                    );
+                    share[t] += 1.0 / b as f32;
+                    for j in 0..dz {
+                        let dzj = d_in[k * din + f + j];
+                        g.mean[j] += dzj;
+                        g.log_sigma[j] += dzj * batch_eps[k * dz + j] * q.sigma(j);
+                    }
+                }
+                // −ELBO per step: Σ members' mean NLL + β Σ_k (task k's share of the batch) KL_k.
+                for (t, q) in posteriors.iter().enumerate() {
+                    if share[t] > 0.0 {
+                        let w = latent.beta * share[t];
+                        let g = &mut d_post[t];
+                        loss += w * q.kl_to_prior(&mut g.mean, &mut g.log_sigma, w);
+                    }
+                }
+                if !latent.learns_means() {
+                    for g in &mut d_post {
+                        g.mean.fill(0.0);
+                    }
+                }
+                let mut params: Vec<&mut [f32]> = Vec::new();
+                for q in &mut posteriors {
+                    params.push(&mut q.mean);
+                    params.push(&mut q.log_sigma);
+                }
+                let mut g: Vec<&[f32]> = Vec::new();
+                for gq in &d_post {
+                    g.push(&gq.mean);
+                    g.push(&gq.log_sigma);
+                }
+                adam_z.step(&mut params, &g, &[]);
+            }
             if !loss.is_finite() {
                 return Err(TrainError::Diverged { epoch });
             }
             loss_sum += f64::from(loss);
-            grads.fill_zero();
-            model.net.backward(&mut ws, &d_out, Some(&mut grads), None);
             let mut params: Vec<&mut [f32]> = Vec::with_capacity(sizes.len());
             for l in &mut model.net.layers {
                 params.push(&mut l.weights);
@@ -331,11 +453,18 @@ pub fn train(
             g.push(&d_bounds.min);
             adam.step(&mut params, &g, &decay);
         }
+        set_holdout_z(&mut holdout, &posteriors);
         let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
         let current = score(&se);
-        let improved = current < best.2 * (1.0 - 1e-4);
+        let improved = current < best.3 * (1.0 - 1e-4);
         if improved {
-            best = (model.net.clone(), model.bounds.clone(), current, epoch);
+            best = (
+                model.net.clone(),
+                model.bounds.clone(),
+                posteriors.clone(),
+                current,
+                epoch,
+            );
             since_best = 0;
         } else {
             since_best += 1;
@@ -357,6 +486,8 @@ pub fn train(
     }
     model.net = best.0;
     model.bounds = best.1;
+    model.latents = best.2;
+    set_holdout_z(&mut holdout, &model.latents);
     let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
     let mut ranked: Vec<usize> = (0..m).collect();
     ranked.sort_by(|&a, &b| {
@@ -372,7 +503,7 @@ pub fn train(
     model.elites = ranked.clone();
     Ok(TrainReport {
         epochs,
-        best_epoch: best.3,
+        best_epoch: best.4,
         holdout_nll: ranked.iter().map(|&e| nll[e]).sum::<f32>() / ranked.len() as f32,
         holdout_mse_per_dim: per_dim,
         elites: ranked,
