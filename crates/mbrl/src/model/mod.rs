@@ -3,6 +3,7 @@
 pub mod ensemble_mlp;
 pub mod fast_exp;
 pub mod gaussian_nll;
+pub mod history;
 pub mod latent;
 pub mod normalizer;
 pub mod probabilistic_ensemble;
