@@ -5,6 +5,7 @@ pub mod fast_exp;
 pub mod gaussian_nll;
 pub mod history;
 pub mod latent;
+pub mod model_file;
 pub mod normalizer;
 pub mod probabilistic_ensemble;
 pub mod trainer;

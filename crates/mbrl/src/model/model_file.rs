@@ -1,0 +1,382 @@
+//! [`ModelFile`]: a trained model on disk, one `.safetensors` file: the tensors (weights,
+//! biases, log-variance bounds, normaliser, latent table) and, in the header's metadata
+//! under `latent_flight.model`, JSON describing everything needed to use them (format
+//! version, architecture, history layout, latent mode, elites, training settings, dataset
+//! hash). The loader checks the version and every tensor's presence, type and shape, so a
+//! truncated, corrupted or mismatched file is an error naming what is wrong, never a panic.
+
+use std::collections::HashMap;
+use std::io::Write as _;
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::model::ensemble_mlp::{Activation, EnsembleMlp, EnsembleShape};
+use crate::model::gaussian_nll::LogVarBounds;
+use crate::model::history::HistoryLayout;
+use crate::model::latent::Gaussian;
+use crate::model::normalizer::Normalizer;
+use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
+
+/// The format this code writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// The metadata key holding the JSON description.
+pub const METADATA_KEY: &str = "latent_flight.model";
+
+/// The JSON description of a model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelMeta {
+    /// File format version.
+    pub format_version: u32,
+    /// Ensemble members.
+    pub members: usize,
+    /// Network input width (features + latent).
+    pub input_dim: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Predicted dimensions (the network outputs twice as many).
+    pub output_dim: usize,
+    /// `silu` or `relu`.
+    pub activation: String,
+    /// Past observations in the input.
+    pub obs_history: usize,
+    /// Past actions in the input.
+    pub action_history: usize,
+    /// Latent dimensions (0: no latent).
+    pub latent_dims: usize,
+    /// `structured`, `unstructured` or `none`.
+    pub latent_mode: String,
+    /// Training tasks, in latent-table order (e.g. `string 18 cm`).
+    pub tasks: Vec<String>,
+    /// Elite members, best first.
+    pub elites: Vec<usize>,
+    /// Training settings and results, free-form.
+    pub training: serde_json::Value,
+    /// Hash of the training data.
+    pub dataset_hash: String,
+}
+
+/// A model with what it needs to be used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelFile {
+    /// The ensemble.
+    pub model: ProbabilisticEnsemble,
+    /// Its history layout.
+    pub history: HistoryLayout,
+    /// The description (kept in sync with `model` by [`ModelFile::save`]).
+    pub meta: ModelMeta,
+}
+
+/// Saving or loading failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelFileError {
+    /// Reading or writing the file failed.
+    #[error("model file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not a readable safetensors file (truncated, corrupted).
+    #[error("model file {path}: not a valid safetensors file ({reason})")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said.
+        reason: String,
+    },
+    /// The JSON description is missing or malformed.
+    #[error("model file {path}: metadata {METADATA_KEY:?}: {reason}")]
+    Metadata {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Written by an incompatible version.
+    #[error("model file {path}: format version {found}, this build reads {FORMAT_VERSION}")]
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// Its version.
+        found: u32,
+    },
+    /// A tensor is missing, not f32, or of the wrong shape for the described architecture.
+    #[error("model file {path}: tensor {name}: {reason}")]
+    Tensor {
+        /// The file.
+        path: PathBuf,
+        /// The tensor.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+fn to_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+impl ModelFile {
+    /// Writes the model atomically (a temporary file renamed into place), owner-only.
+    pub fn save(&self, path: &Path) -> Result<(), ModelFileError> {
+        let io = |source| ModelFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let m = &self.model;
+        let shape = m.net.shape();
+        let mut meta = self.meta.clone();
+        meta.format_version = FORMAT_VERSION;
+        meta.members = shape.members;
+        meta.input_dim = shape.input_dim;
+        meta.hidden = shape.hidden.clone();
+        meta.output_dim = m.output_dim();
+        meta.activation = match shape.activation {
+            Activation::Silu => "silu",
+            Activation::Relu => "relu",
+        }
+        .into();
+        meta.obs_history = self.history.obs_history;
+        meta.action_history = self.history.action_history;
+        meta.latent_dims = m.latent_dims;
+        meta.elites = m.elites.clone();
+
+        if m.latents.len() != meta.tasks.len() {
+            return Err(ModelFileError::Metadata {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "{} task names for {} latent posteriors",
+                    meta.tasks.len(),
+                    m.latents.len()
+                ),
+            });
+        }
+        let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+        for (i, l) in m.net.layers.iter().enumerate() {
+            tensors.push((
+                format!("layer{i}.weight"),
+                vec![shape.members, l.in_dim, l.out_dim],
+                to_bytes(&l.weights),
+            ));
+            tensors.push((
+                format!("layer{i}.bias"),
+                vec![shape.members, l.out_dim],
+                to_bytes(&l.bias),
+            ));
+        }
+        let d = m.output_dim();
+        tensors.push(("logvar.max".into(), vec![d], to_bytes(&m.bounds.max)));
+        tensors.push(("logvar.min".into(), vec![d], to_bytes(&m.bounds.min)));
+        tensors.push((
+            "input_norm.mean".into(),
+            vec![shape.input_dim],
+            to_bytes(&m.input_norm.mean),
+        ));
+        tensors.push((
+            "input_norm.std".into(),
+            vec![shape.input_dim],
+            to_bytes(&m.input_norm.std),
+        ));
+        if m.latent_dims > 0 && !m.latents.is_empty() {
+            let (t, dz) = (m.latents.len(), m.latent_dims);
+            let means: Vec<f32> = m.latents.iter().flat_map(|q| q.mean.clone()).collect();
+            let sig: Vec<f32> = m.latents.iter().flat_map(|q| q.log_sigma.clone()).collect();
+            tensors.push(("latents.mean".into(), vec![t, dz], to_bytes(&means)));
+            tensors.push(("latents.log_sigma".into(), vec![t, dz], to_bytes(&sig)));
+        }
+        let json = serde_json::to_string(&meta).map_err(|e| ModelFileError::Metadata {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let mut views = Vec::with_capacity(tensors.len());
+        for (name, shape, bytes) in &tensors {
+            let view = TensorView::new(Dtype::F32, shape.clone(), bytes).map_err(|e| {
+                ModelFileError::Tensor {
+                    path: path.to_path_buf(),
+                    name: name.clone(),
+                    reason: e.to_string(),
+                }
+            })?;
+            views.push((name.clone(), view));
+        }
+        let bytes = safetensors::serialize(
+            views,
+            Some(HashMap::from([(METADATA_KEY.to_owned(), json)])),
+        )
+        .map_err(|e| ModelFileError::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let tmp = path.with_extension("safetensors.tmp");
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .open(&tmp)
+            .map_err(io)?;
+        f.write_all(&bytes).map_err(io)?;
+        f.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// Reads and validates a model file.
+    pub fn load(path: &Path) -> Result<Self, ModelFileError> {
+        let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Parses a model file's bytes (`path` names it in errors).
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, ModelFileError> {
+        let p = || path.to_path_buf();
+        let st = SafeTensors::deserialize(bytes).map_err(|e| ModelFileError::Format {
+            path: p(),
+            reason: e.to_string(),
+        })?;
+        let (_, header) =
+            SafeTensors::read_metadata(bytes).map_err(|e| ModelFileError::Format {
+                path: p(),
+                reason: e.to_string(),
+            })?;
+        let json = header
+            .metadata()
+            .as_ref()
+            .and_then(|m| m.get(METADATA_KEY))
+            .ok_or_else(|| ModelFileError::Metadata {
+                path: p(),
+                reason: "absent".into(),
+            })?;
+        // The version first, so a newer file says so rather than failing on a new field.
+        let version = serde_json::from_str::<serde_json::Value>(json)
+            .ok()
+            .and_then(|v| v.get("format_version").and_then(|v| v.as_u64()));
+        match version {
+            Some(v) if v == u64::from(FORMAT_VERSION) => {}
+            Some(v) => {
+                return Err(ModelFileError::Version {
+                    path: p(),
+                    found: v as u32,
+                })
+            }
+            None => {
+                return Err(ModelFileError::Metadata {
+                    path: p(),
+                    reason: "no format_version".into(),
+                });
+            }
+        }
+        let meta: ModelMeta = serde_json::from_str(json).map_err(|e| ModelFileError::Metadata {
+            path: p(),
+            reason: e.to_string(),
+        })?;
+        let activation = match meta.activation.as_str() {
+            "silu" => Activation::Silu,
+            "relu" => Activation::Relu,
+            other => {
+                return Err(ModelFileError::Metadata {
+                    path: p(),
+                    reason: format!("unknown activation {other:?}"),
+                });
+            }
+        };
+        if meta.members == 0
+            || meta.input_dim == 0
+            || meta.output_dim == 0
+            || meta.latent_dims > meta.input_dim
+        {
+            return Err(ModelFileError::Metadata {
+                path: p(),
+                reason: "empty architecture".into(),
+            });
+        }
+        let history = HistoryLayout {
+            obs_history: meta.obs_history,
+            action_history: meta.action_history,
+        };
+        let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>, ModelFileError> {
+            let err = |reason: String| ModelFileError::Tensor {
+                path: p(),
+                name: name.to_owned(),
+                reason,
+            };
+            let t = st.tensor(name).map_err(|_| err("missing".into()))?;
+            if t.dtype() != Dtype::F32 {
+                return Err(err(format!("type {:?}, expected F32", t.dtype())));
+            }
+            if t.shape() != shape {
+                return Err(err(format!(
+                    "shape {:?}, the metadata implies {shape:?}",
+                    t.shape()
+                )));
+            }
+            Ok(t.data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect())
+        };
+        let shape = EnsembleShape {
+            members: meta.members,
+            input_dim: meta.input_dim,
+            hidden: meta.hidden.clone(),
+            output_dim: 2 * meta.output_dim,
+            activation,
+        };
+        let mut net = EnsembleMlp::zeros(shape);
+        for (i, l) in net.layers.iter_mut().enumerate() {
+            l.weights = tensor(
+                &format!("layer{i}.weight"),
+                &[meta.members, l.in_dim, l.out_dim],
+            )?;
+            l.bias = tensor(&format!("layer{i}.bias"), &[meta.members, l.out_dim])?;
+        }
+        let d = meta.output_dim;
+        let bounds = LogVarBounds {
+            max: tensor("logvar.max", &[d])?,
+            min: tensor("logvar.min", &[d])?,
+        };
+        let input_norm = Normalizer {
+            mean: tensor("input_norm.mean", &[meta.input_dim])?,
+            std: tensor("input_norm.std", &[meta.input_dim])?,
+        };
+        let mut latents = Vec::new();
+        if meta.latent_dims > 0 && !meta.tasks.is_empty() {
+            let (t, dz) = (meta.tasks.len(), meta.latent_dims);
+            let means = tensor("latents.mean", &[t, dz])?;
+            let sig = tensor("latents.log_sigma", &[t, dz])?;
+            latents = (0..t)
+                .map(|k| Gaussian {
+                    mean: means[k * dz..(k + 1) * dz].to_vec(),
+                    log_sigma: sig[k * dz..(k + 1) * dz].to_vec(),
+                })
+                .collect();
+        }
+        if let Some(&e) = meta.elites.iter().find(|&&e| e >= meta.members) {
+            return Err(ModelFileError::Metadata {
+                path: p(),
+                reason: format!("elite {e} of {} members", meta.members),
+            });
+        }
+        let model = ProbabilisticEnsemble {
+            net,
+            bounds,
+            input_norm,
+            elites: meta.elites.clone(),
+            latent_dims: meta.latent_dims,
+            latents,
+        };
+        Ok(Self {
+            model,
+            history,
+            meta,
+        })
+    }
+}
