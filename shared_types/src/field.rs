@@ -91,6 +91,9 @@ pub trait WireField {
     const TYPE: FieldType;
     /// Appends the JSON rendering of the value.
     fn write_json(&self, out: &mut String);
+    /// Sets the value from its JSON rendering (`null` reads as NaN for floats); the error
+    /// says what was expected.
+    fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String>;
 }
 
 macro_rules! integer_field {
@@ -101,11 +104,21 @@ macro_rules! integer_field {
                 // Writing into a String cannot fail.
                 let _ = write!(out, "{self}");
             }
+            fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+                let n = v.as_i64().map(i128::from).or_else(|| v.as_u64().map(i128::from));
+                *self = n
+                    .and_then(|n| <$t>::try_from(n).ok())
+                    .ok_or_else(|| format!("expected {}, got {v}", stringify!($t)))?;
+                Ok(())
+            }
         }
         impl<const N: usize> WireField for [$t; N] {
             const TYPE: FieldType = FieldType::Array(Scalar::$s, N);
             fn write_json(&self, out: &mut String) {
                 write_json_array(self, out);
+            }
+            fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+                read_json_array(self, v)
             }
         }
     )*};
@@ -124,16 +137,40 @@ macro_rules! float_field {
                     out.push_str("null");
                 }
             }
+            fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+                *self = if v.is_null() {
+                    <$t>::NAN
+                } else {
+                    v.as_f64().ok_or_else(|| format!("expected a number, got {v}"))? as $t
+                };
+                Ok(())
+            }
         }
         impl<const N: usize> WireField for [$t; N] {
             const TYPE: FieldType = FieldType::Array(Scalar::$s, N);
             fn write_json(&self, out: &mut String) {
                 write_json_array(self, out);
             }
+            fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+                read_json_array(self, v)
+            }
         }
     )*};
 }
 float_field!(f32 => F32, f64 => F64);
+
+fn read_json_array<T: WireField>(items: &mut [T], v: &serde_json::Value) -> Result<(), String> {
+    let a = v
+        .as_array()
+        .ok_or_else(|| format!("expected an array, got {v}"))?;
+    if a.len() != items.len() {
+        return Err(format!("expected {} items, got {}", items.len(), a.len()));
+    }
+    for (i, (item, v)) in items.iter_mut().zip(a).enumerate() {
+        item.read_json(v).map_err(|e| format!("[{i}]: {e}"))?;
+    }
+    Ok(())
+}
 
 fn write_json_array<T: WireField>(items: &[T], out: &mut String) {
     out.push('[');

@@ -43,6 +43,16 @@ pub trait WireMessage:
         out
     }
 
+    /// Reads a message back from its JSON rendering.
+    fn from_json(json: &[u8]) -> Result<Self, String> {
+        let v: serde_json::Value =
+            serde_json::from_slice(json).map_err(|e| format!("{}: {e}", Self::TYPE_NAME))?;
+        let mut msg = Self::default();
+        msg.read_json(&v)
+            .map_err(|e| format!("{}: {e}", Self::TYPE_NAME))?;
+        Ok(msg)
+    }
+
     /// The JSON Schema of the message, generated from its field table.
     fn json_schema() -> String {
         let mut out = String::with_capacity(2048);

@@ -48,4 +48,15 @@ impl WireField for Text32 {
     fn write_json(&self, out: &mut String) {
         write_json_string(self.as_str(), out);
     }
+
+    fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+        let s = v
+            .as_str()
+            .ok_or_else(|| format!("expected a string, got {v}"))?;
+        if s.len() > Self::CAPACITY {
+            return Err(format!("{} bytes, at most {}", s.len(), Self::CAPACITY));
+        }
+        *self = Self::new(s);
+        Ok(())
+    }
 }

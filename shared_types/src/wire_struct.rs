@@ -64,6 +64,17 @@ macro_rules! wire_struct {
                 )*
                 out.push('}');
             }
+
+            fn read_json(&mut self, v: &serde_json::Value) -> Result<(), String> {
+                $(
+                    let field = v
+                        .get(stringify!($field))
+                        .ok_or_else(|| format!("missing field {}", stringify!($field)))?;
+                    $crate::WireField::read_json(&mut self.$field, field)
+                        .map_err(|e| format!("{}: {e}", stringify!($field)))?;
+                )*
+                Ok(())
+            }
         }
     };
 

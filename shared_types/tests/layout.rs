@@ -69,6 +69,9 @@ impl TopicVisitor for LayoutCheck {
             );
         }
         assert_eq!(json["header"]["step"], 7);
+        // And back, field for field.
+        let back = T::from_json(msg.to_json().as_bytes()).unwrap();
+        assert_eq!(back.to_json(), msg.to_json());
 
         // The schema parses and describes every field.
         let schema: serde_json::Value = serde_json::from_str(&T::json_schema()).unwrap();
@@ -164,4 +167,43 @@ fn text32_truncates_on_a_char_boundary_and_escapes_in_json() {
     let mut out = String::new();
     t.write_json(&mut out);
     assert_eq!(out, "\"a\\\"b\"");
+}
+
+#[test]
+fn json_reads_back_into_the_same_message_and_bad_json_is_an_error() {
+    let mut obs = PayloadObservation {
+        u_px: 101.5,
+        v_px: f32::NAN,
+        area_px: 3.0,
+        track_state: 2,
+        frame_seq: u64::MAX,
+        ..Default::default()
+    };
+    obs.header.seq = 9;
+    let back = PayloadObservation::from_json(obs.to_json().as_bytes()).unwrap();
+    assert_eq!(back.u_px, 101.5);
+    assert!(back.v_px.is_nan());
+    assert_eq!(
+        (back.frame_seq, back.header.seq, back.track_state),
+        (u64::MAX, 9, 2)
+    );
+    let e = PayloadObservation::from_json(br#"{"header":{"step":1}}"#).unwrap_err();
+    assert!(e.contains("header: missing field stamp_ns"), "{e}");
+    let e = PayloadObservation::from_json(
+        obs.to_json()
+            .replace("\"track_state\":2", "\"track_state\":300")
+            .as_bytes(),
+    )
+    .unwrap_err();
+    assert!(e.contains("track_state") && e.contains("u8"), "{e}");
+    assert!(PayloadObservation::from_json(b"not json").is_err());
+    let mut t = TaskEvent::default();
+    t.label = Text32::new("pickup");
+    assert_eq!(
+        TaskEvent::from_json(t.to_json().as_bytes())
+            .unwrap()
+            .label
+            .as_str(),
+        "pickup"
+    );
 }
