@@ -197,8 +197,10 @@ fn json_reads_back_into_the_same_message_and_bad_json_is_an_error() {
     .unwrap_err();
     assert!(e.contains("track_state") && e.contains("u8"), "{e}");
     assert!(PayloadObservation::from_json(b"not json").is_err());
-    let mut t = TaskEvent::default();
-    t.label = Text32::new("pickup");
+    let t = TaskEvent {
+        label: Text32::new("pickup"),
+        ..Default::default()
+    };
     assert_eq!(
         TaskEvent::from_json(t.to_json().as_bytes())
             .unwrap()
