@@ -222,8 +222,10 @@ impl LatentPosterior {
                     self.eps[k * dz + j] = e;
                     row[f + j] = self.q.mean[j] + e * self.q.sigma(j);
                 }
-                self.target[k * d..(k + 1) * d]
-                    .copy_from_slice(&window.targets[i * d..(i + 1) * d]);
+                model.target_norm.apply(
+                    &window.targets[i * d..(i + 1) * d],
+                    &mut self.target[k * d..(k + 1) * d],
+                );
             }
         }
         model.net.forward(&self.input, &mut self.ws);

@@ -183,6 +183,16 @@ impl ModelFile {
             vec![shape.input_dim],
             to_bytes(&m.input_norm.std),
         ));
+        tensors.push((
+            "target_norm.mean".into(),
+            vec![d],
+            to_bytes(&m.target_norm.mean),
+        ));
+        tensors.push((
+            "target_norm.std".into(),
+            vec![d],
+            to_bytes(&m.target_norm.std),
+        ));
         if m.latent_dims > 0 && !m.latents.is_empty() {
             let (t, dz) = (m.latents.len(), m.latent_dims);
             let means: Vec<f32> = m.latents.iter().flat_map(|q| q.mean.clone()).collect();
@@ -347,6 +357,10 @@ impl ModelFile {
             mean: tensor("input_norm.mean", &[meta.input_dim])?,
             std: tensor("input_norm.std", &[meta.input_dim])?,
         };
+        let target_norm = Normalizer {
+            mean: tensor("target_norm.mean", &[d])?,
+            std: tensor("target_norm.std", &[d])?,
+        };
         let mut latents = Vec::new();
         if meta.latent_dims > 0 && !meta.tasks.is_empty() {
             let (t, dz) = (meta.tasks.len(), meta.latent_dims);
@@ -369,6 +383,7 @@ impl ModelFile {
             net,
             bounds,
             input_norm,
+            target_norm,
             elites: meta.elites.clone(),
             latent_dims: meta.latent_dims,
             latents,

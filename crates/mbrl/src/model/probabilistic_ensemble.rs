@@ -14,6 +14,10 @@ pub struct ProbabilisticEnsemble {
     pub bounds: LogVarBounds,
     /// Input z-scoring.
     pub input_norm: Normalizer,
+    /// Target z-scoring: the network predicts normalised deltas, so that the log-variance
+    /// bounds (−10..0.5) fit every dimension, however small its raw changes (the blob area
+    /// changes by ~1e-4 of the image per tick, below the bounds' e^−5 floor of σ).
+    pub target_norm: Normalizer,
     /// Members ranked best by hold-out error, best first (all members until trained).
     pub elites: Vec<usize>,
     /// Latent dimensions: the last inputs of the network are z (0: no latent).
@@ -43,6 +47,7 @@ impl ProbabilisticEnsemble {
             net: EnsembleMlp::init(shape, uniform),
             bounds: LogVarBounds::initial(output_dim),
             input_norm: Normalizer::identity(input_dim),
+            target_norm: Normalizer::identity(output_dim),
             elites: (0..members).collect(),
             latent_dims: 0,
             latents: Vec::new(),
@@ -78,14 +83,15 @@ impl ProbabilisticEnsemble {
         }
     }
 
-    /// Mean and bounded log-variance of each member's prediction for the normalised inputs
-    /// already in the workspace's last forward pass, written as `members × rows × d` each.
+    /// Mean and bounded log-variance of each member's prediction of the raw delta for the
+    /// workspace's last forward pass, written as `members × rows × d` each.
     pub fn split_output(&self, ws: &Workspace, mean: &mut [f32], logvar: &mut [f32]) {
         let d = self.output_dim();
+        let t = &self.target_norm;
         for (r, out) in ws.output().chunks_exact(2 * d).enumerate() {
             for j in 0..d {
-                mean[r * d + j] = out[j];
-                logvar[r * d + j] = self.bounds.bound(j, out[d + j]).0;
+                mean[r * d + j] = out[j] * t.std[j] + t.mean[j];
+                logvar[r * d + j] = self.bounds.bound(j, out[d + j]).0 + 2.0 * t.std[j].ln();
             }
         }
     }

@@ -129,7 +129,8 @@ pub struct EpochReport {
     pub train_loss: f32,
     /// Hold-out NLL, mean over members.
     pub holdout_nll: f32,
-    /// Hold-out mean-squared error of the mean prediction, mean over members.
+    /// Hold-out mean-squared error of the mean prediction in normalised target units (1 is
+    /// the targets' own variance), mean over members and dimensions.
     pub holdout_mse: f32,
     /// Whether this epoch is the best so far (its weights are kept).
     pub improved: bool,
@@ -142,7 +143,7 @@ pub struct TrainReport {
     pub epochs: usize,
     /// The epoch whose weights were kept.
     pub best_epoch: usize,
-    /// Hold-out NLL of the kept weights.
+    /// Hold-out NLL of the kept weights (of the normalised targets).
     pub holdout_nll: f32,
     /// Hold-out MSE per target dimension, mean over elites.
     pub holdout_mse_per_dim: Vec<f32>,
@@ -269,6 +270,12 @@ pub fn train(
     model.input_norm = Normalizer::identity(din);
     model.input_norm.mean[..f].copy_from_slice(&feature_norm.mean);
     model.input_norm.std[..f].copy_from_slice(&feature_norm.std);
+    let mut train_targets = Vec::with_capacity(train_idx.len() * d);
+    for &i in train_idx {
+        train_targets.extend_from_slice(&data.targets[i * d..(i + 1) * d]);
+    }
+    let target_norm = Normalizer::fit(&train_targets, d);
+    model.target_norm = target_norm.clone();
 
     let mut holdout = Holdout {
         rows: n_hold,
@@ -282,7 +289,10 @@ pub fn train(
                 &data.inputs[i * f..(i + 1) * f],
                 &mut holdout.inputs[k * din..k * din + f],
             );
-            holdout.targets[k * d..(k + 1) * d].copy_from_slice(&data.targets[i * d..(i + 1) * d]);
+            target_norm.apply(
+                &data.targets[i * d..(i + 1) * d],
+                &mut holdout.targets[k * d..(k + 1) * d],
+            );
         }
     }
     let set_holdout_z = |holdout: &mut Holdout, posteriors: &[Gaussian]| {
@@ -367,7 +377,10 @@ pub fn train(
                             row[f + j] = q.mean[j] + e * q.sigma(j);
                         }
                     }
-                    batch_y[k * d..(k + 1) * d].copy_from_slice(&data.targets[i * d..(i + 1) * d]);
+                    target_norm.apply(
+                        &data.targets[i * d..(i + 1) * d],
+                        &mut batch_y[k * d..(k + 1) * d],
+                    );
                 }
             }
             model.net.forward(&batch_in, &mut ws);
@@ -497,8 +510,12 @@ pub fn train(
             .total_cmp(&se[b].iter().sum::<f64>())
     });
     ranked.truncate(cfg.elites.clamp(1, m));
+    // Reported in the targets' own units.
     let per_dim = (0..d)
-        .map(|j| (ranked.iter().map(|&e| se[e][j]).sum::<f64>() / ranked.len() as f64) as f32)
+        .map(|j| {
+            let mse = ranked.iter().map(|&e| se[e][j]).sum::<f64>() / ranked.len() as f64;
+            (mse * f64::from(target_norm.std[j]).powi(2)) as f32
+        })
         .collect();
     model.elites = ranked.clone();
     Ok(TrainReport {

@@ -1,0 +1,254 @@
+//! `train`: reads datasets (mcap logs with a latent label), builds transitions with history,
+//! trains the probabilistic ensemble (meta-training the latent posteriors when asked),
+//! prints the hold-out NLL and per-dimension MSE, and writes a model file.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::{Parser, ValueEnum};
+use mbrl::model::ensemble_mlp::Activation;
+use mbrl::model::history::{transitions, HistoryLayout};
+use mbrl::model::latent::{LatentMode, LatentTraining};
+use mbrl::model::model_file::{ModelFile, ModelMeta, FORMAT_VERSION};
+use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use mbrl::model::trainer::{train, TrainConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+mod dataset;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Latent {
+    /// Latent mean held at each dataset's label (the report's method).
+    Structured,
+    /// Latent means learned freely.
+    Unstructured,
+    /// No latent ("MBRL with history" / "without history").
+    None,
+}
+
+#[derive(Debug, Parser)]
+#[command(about = "Train the latent-flight dynamics model from datasets")]
+struct Cli {
+    /// Dataset files (one task each; `sim_world collect` writes them).
+    #[arg(long = "data", required = true)]
+    data: Vec<PathBuf>,
+    /// Model file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Latent variant.
+    #[arg(long, value_enum, default_value_t = Latent::Structured)]
+    latent: Latent,
+    /// Latent dimensions (structured: the labels' length).
+    #[arg(long, default_value_t = 1)]
+    latent_dims: usize,
+    /// Past observations and actions in the input (0: without history).
+    #[arg(long, default_value_t = 10)]
+    history: usize,
+    /// Ensemble members.
+    #[arg(long, default_value_t = 5)]
+    members: usize,
+    /// Hidden layer widths.
+    #[arg(long, value_delimiter = ',', default_values_t = [200, 200, 200])]
+    hidden: Vec<usize>,
+    /// Upper limit of epochs.
+    #[arg(long, default_value_t = 200)]
+    epochs: usize,
+    /// Epochs without hold-out improvement before stopping.
+    #[arg(long, default_value_t = 8)]
+    patience: usize,
+    /// Rows per member per step.
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Adam step size.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f32,
+    /// KL weight of the ELBO.
+    #[arg(long, default_value_t = 0.1)]
+    beta: f32,
+    /// Seed of initialisation, split, bootstrap and latent samples.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    runtime::init_logging();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let sets = cli
+        .data
+        .iter()
+        .map(|p| dataset::read(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let layout = HistoryLayout {
+        obs_history: cli.history,
+        action_history: cli.history,
+    };
+    let episodes: Vec<_> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(task, s)| s.episodes.iter().map(move |e| (e.clone(), task as u32)))
+        .collect();
+    let data = transitions(layout, &episodes);
+    let latent = match cli.latent {
+        Latent::None => None,
+        Latent::Structured => {
+            for s in &sets {
+                if s.label.len() != cli.latent_dims {
+                    bail!(
+                        "{}: label {:?} has {} dimensions, --latent-dims is {}",
+                        s.name,
+                        s.label,
+                        s.label.len(),
+                        cli.latent_dims
+                    );
+                }
+            }
+            Some(LatentTraining {
+                dims: cli.latent_dims,
+                mode: LatentMode::Structured {
+                    labels: sets.iter().map(|s| s.label.clone()).collect(),
+                },
+                beta: cli.beta,
+            })
+        }
+        Latent::Unstructured => Some(LatentTraining {
+            dims: cli.latent_dims,
+            mode: LatentMode::Unstructured { tasks: sets.len() },
+            beta: cli.beta,
+        }),
+    };
+    let dz = latent.as_ref().map_or(0, |l| l.dims);
+    let mut rng = ChaCha8Rng::seed_from_u64(cli.seed);
+    let mut model = ProbabilisticEnsemble::new(
+        cli.members,
+        layout.feature_dim() + dz,
+        cli.hidden.clone(),
+        mbrl::model::history::OBS_DIM,
+        Activation::Silu,
+        || rng.random(),
+    )
+    .with_latent(dz);
+    let cfg = TrainConfig {
+        batch_size: cli.batch,
+        max_epochs: cli.epochs,
+        lr: cli.lr,
+        patience: cli.patience,
+        elites: cli.members.min(5),
+        seed: cli.seed,
+        latent,
+        ..Default::default()
+    };
+    println!(
+        "train: {} datasets, {} episodes, {} transitions, input {} (history {}, latent {dz}), {} members of {:?}",
+        sets.len(),
+        episodes.len(),
+        data.rows(),
+        model.input_dim(),
+        cli.history,
+        cli.members,
+        cli.hidden
+    );
+    let bar = if cli.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(cli.epochs as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "train [{bar:30}] epoch {pos}/{len} {msg} ({elapsed})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let start = Instant::now();
+    let report = train(&mut model, &data, &cfg, |e| {
+        bar.set_position(e.epoch as u64);
+        bar.set_message(format!(
+            "hold-out NLL {:.3}, MSE {:.2e}",
+            e.holdout_nll, e.holdout_mse
+        ));
+    })
+    .context("training")?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+
+    println!(
+        "trained {} epochs in {secs:.1} s ({:.0} transitions/s per epoch); best epoch {}",
+        report.epochs,
+        (report.split.0 * report.epochs) as f64 / secs,
+        report.best_epoch
+    );
+    println!(
+        "hold-out NLL {:.4} (elites {:?})",
+        report.holdout_nll, report.elites
+    );
+    for (name, mse) in ["u", "v", "area"].iter().zip(&report.holdout_mse_per_dim) {
+        println!("hold-out MSE {name:>4} {mse:.3e}");
+    }
+    for (s, q) in sets.iter().zip(&model.latents) {
+        let sig: Vec<f32> = (0..q.dims()).map(|i| q.sigma(i)).collect();
+        println!("latent {}: mean {:?} sigma {:?}", s.name, q.mean, sig);
+    }
+    let hash = sets.iter().fold(0u64, |h, s| h.rotate_left(5) ^ s.hash);
+    let file = ModelFile {
+        history: layout,
+        meta: ModelMeta {
+            format_version: FORMAT_VERSION,
+            members: 0,
+            input_dim: 0,
+            hidden: Vec::new(),
+            output_dim: 0,
+            activation: String::new(),
+            obs_history: 0,
+            action_history: 0,
+            latent_dims: 0,
+            latent_mode: match cli.latent {
+                Latent::Structured => "structured",
+                Latent::Unstructured => "unstructured",
+                Latent::None => "none",
+            }
+            .into(),
+            tasks: if dz > 0 {
+                sets.iter().map(|s| s.name.clone()).collect()
+            } else {
+                Vec::new()
+            },
+            elites: Vec::new(),
+            training: serde_json::json!({
+                "datasets": cli.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "transitions": data.rows(),
+                "epochs": report.epochs,
+                "best_epoch": report.best_epoch,
+                "holdout_nll": report.holdout_nll,
+                "holdout_mse_per_dim": report.holdout_mse_per_dim,
+                "batch": cli.batch,
+                "lr": cli.lr,
+                "beta": cli.beta,
+                "seed": cli.seed,
+                "patience": cli.patience,
+            }),
+            dataset_hash: format!("{hash:016x}"),
+        },
+        model,
+    };
+    if let Some(dir) = cli.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    file.save(&cli.out)?;
+    println!("model: {}", cli.out.display());
+    Ok(())
+}
