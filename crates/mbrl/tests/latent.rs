@@ -120,6 +120,40 @@ fn unstructured_meta_training_separates_the_tasks_and_inference_picks_the_right_
 }
 
 #[test]
+fn inference_stops_at_its_step_count_or_its_time_budget() {
+    let model = meta_train(LatentMode::Structured {
+        labels: vec![vec![-1.0], vec![1.0]],
+    });
+    let window = data(40, &[1], 9);
+    let mut q = LatentPosterior::new(&model, 1, InferenceConfig::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    assert_eq!(
+        q.run(
+            &model,
+            &window,
+            &mut rng,
+            25,
+            std::time::Duration::from_secs(60)
+        ),
+        25
+    );
+    assert_eq!(q.steps(), 25);
+    // A zero budget runs nothing; an exhausted budget stops before the count.
+    assert_eq!(
+        q.run(&model, &window, &mut rng, 25, std::time::Duration::ZERO),
+        0
+    );
+    let n = q.run(
+        &model,
+        &window,
+        &mut rng,
+        u64::MAX,
+        std::time::Duration::from_millis(30),
+    );
+    assert!(n > 0 && n < u64::MAX);
+}
+
+#[test]
 fn reset_returns_to_the_prior() {
     let model = meta_train(LatentMode::Structured {
         labels: vec![vec![-1.0], vec![1.0]],

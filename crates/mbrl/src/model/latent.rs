@@ -194,6 +194,26 @@ impl LatentPosterior {
         self.steps
     }
 
+    /// Steps until `max_steps` are done or `budget` is spent (checked between steps, so one
+    /// step may overrun it); returns the steps run. The real-time estimator runs as many as
+    /// fit the control period; lockstep runs a fixed count with an unlimited budget.
+    pub fn run(
+        &mut self,
+        model: &ProbabilisticEnsemble,
+        window: &Transitions,
+        rng: &mut ChaCha8Rng,
+        max_steps: u64,
+        budget: std::time::Duration,
+    ) -> u64 {
+        let start = std::time::Instant::now();
+        let mut n = 0;
+        while n < max_steps && start.elapsed() < budget {
+            self.step(model, window, rng);
+            n += 1;
+        }
+        n
+    }
+
     /// One inference step on a minibatch drawn from `window` (features without z); returns
     /// the negative ELBO of the step. Allocates nothing.
     pub fn step(
