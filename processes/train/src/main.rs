@@ -18,6 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 mod dataset;
+mod report;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Latent {
@@ -249,6 +250,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     file.save(&cli.out)?;
+    for (path, rmse) in report::prediction_report(&file.model, &data, &cli.out, 2000)? {
+        println!(
+            "prediction plot {} (one-step RMS {rmse:.3})",
+            path.display()
+        );
+    }
     println!("model: {}", cli.out.display());
     Ok(())
 }

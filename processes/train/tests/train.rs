@@ -80,6 +80,11 @@ fn train_writes_a_loadable_reproducible_model_with_its_latent_table() {
     );
     assert_eq!(f.meta.tasks, ["string 0.18 m", "string 0.3 m"]);
     assert_eq!(f.meta.latent_mode, "structured");
+    for dim in ["u", "v", "area"] {
+        let png = dir.path().join(format!("a-prediction-{dim}.png"));
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{}", png.display());
+    }
 
     // The same seed writes the same bytes; another seed does not.
     assert!(train(dir.path(), "b.safetensors", &[]).status.success());
