@@ -30,6 +30,14 @@ enum Latent {
     None,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Act {
+    /// x · sigmoid(x) (PETS).
+    Silu,
+    /// max(0, x).
+    Relu,
+}
+
 #[derive(Debug, Parser)]
 #[command(about = "Train the latent-flight dynamics model from datasets")]
 struct Cli {
@@ -54,6 +62,9 @@ struct Cli {
     /// Hidden layer widths.
     #[arg(long, value_delimiter = ',', default_values_t = [200, 200, 200])]
     hidden: Vec<usize>,
+    /// Hidden non-linearity.
+    #[arg(long, value_enum, default_value_t = Act::Silu)]
+    activation: Act,
     /// Upper limit of epochs.
     #[arg(long, default_value_t = 200)]
     epochs: usize,
@@ -139,7 +150,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         layout.feature_dim() + dz,
         cli.hidden.clone(),
         mbrl::model::history::OBS_DIM,
-        Activation::Silu,
+        match cli.activation {
+            Act::Silu => Activation::Silu,
+            Act::Relu => Activation::Relu,
+        },
         || rng.random(),
     )
     .with_latent(dz);
