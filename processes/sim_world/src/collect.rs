@@ -24,12 +24,29 @@ use crate::run::SimWorldConfig;
 /// Name of the metadata record that describes a dataset.
 pub const DATASET_METADATA: &str = "dataset";
 
-/// Flags of `sim_world collect`.
+/// Where and how datasets are written (shared by `collect` and `collect-quad`).
 #[derive(Debug, Clone, clap::Args)]
-pub struct CollectArgs {
+pub struct OutputArgs {
     /// Directory for the datasets, relative to the working directory.
     #[arg(long, default_value = "data")]
     pub out_dir: PathBuf,
+    /// Seed (default: `[launch] seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Replace datasets that already exist.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Flags of `sim_world collect`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CollectArgs {
+    /// Output directory, seed, overwrite, progress bar.
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Episodes per string length.
     #[arg(long, default_value_t = 67)]
     pub episodes: u32,
@@ -42,15 +59,6 @@ pub struct CollectArgs {
     /// The latent label of each length, in the same order.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = [-1.0, 1.0])]
     pub labels: Vec<f32>,
-    /// Seed (default: `[launch] seed`).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Replace datasets that already exist.
-    #[arg(long)]
-    pub force: bool,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
 }
 
 /// One dataset written.
@@ -90,18 +98,19 @@ pub fn collect(
     if args.episodes == 0 || args.ticks == 0 {
         bail!("--episodes and --ticks must be at least 1");
     }
-    std::fs::create_dir_all(&args.out_dir)
-        .with_context(|| format!("creating {}", args.out_dir.display()))?;
+    std::fs::create_dir_all(&args.output.out_dir)
+        .with_context(|| format!("creating {}", args.output.out_dir.display()))?;
     let bar = progress_bar(
         u64::from(args.episodes) * args.lengths_m.len() as u64,
-        args.quiet,
+        args.output.quiet,
     );
     let mut written = Vec::new();
     for (d, (&length, &label)) in args.lengths_m.iter().zip(&args.labels).enumerate() {
         let path = args
+            .output
             .out_dir
             .join(format!("collect-{:.0}cm-seed{seed}.mcap", length * 100.0));
-        make_room(&path, args.force)?;
+        make_room(&path, args.output.force)?;
         bar.set_message(format!("{:.0} cm", length * 100.0));
         let dataset = collect_one(
             args, cfg, clock, mission, seed, d as u64, length, label, &path, &bar,

@@ -1,8 +1,6 @@
 //! `sim_world collect-quad`: the report's mass experiment data, 12-D quadcopter episodes of
 //! smoothed random actions per payload mass, one labelled dataset per mass.
 
-use std::path::PathBuf;
-
 use anyhow::{bail, Context};
 use flight_log::{LogWriter, RunMetadata, RUN_METADATA};
 use nalgebra::Vector3;
@@ -13,14 +11,16 @@ use shared_types::topics::{SIM_QUADCOPTER, TASK_EVENT};
 use shared_types::{QuadcopterSample, TaskEvent, TaskEventKind, Text32};
 use sim::{Quadcopter, QuadcopterParams};
 
-use crate::collect::{make_room, mix, progress_bar, run_metadata, Dataset, DATASET_METADATA};
+use crate::collect::{
+    make_room, mix, progress_bar, run_metadata, Dataset, OutputArgs, DATASET_METADATA,
+};
 
 /// Flags of `sim_world collect-quad`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct CollectQuadArgs {
-    /// Directory for the datasets.
-    #[arg(long, default_value = "data")]
-    pub out_dir: PathBuf,
+    /// Output directory, seed, overwrite, progress bar.
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Episodes per payload mass.
     #[arg(long, default_value_t = 50)]
     pub episodes: u32,
@@ -36,15 +36,6 @@ pub struct CollectQuadArgs {
     /// The latent label of each mass, in the same order.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = [-1.0, 0.0, 1.0])]
     pub labels: Vec<f32>,
-    /// Seed (default: `[launch] seed`).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Replace datasets that already exist.
-    #[arg(long)]
-    pub force: bool,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
 }
 
 /// Physics step inside a control period.
@@ -66,19 +57,19 @@ pub fn collect_quad(
     if args.episodes == 0 || args.steps == 0 || !(args.period_s > 0.0 && args.period_s <= 1.0) {
         bail!("--episodes and --steps must be at least 1 and --period-s in (0, 1]");
     }
-    std::fs::create_dir_all(&args.out_dir)
-        .with_context(|| format!("creating {}", args.out_dir.display()))?;
+    std::fs::create_dir_all(&args.output.out_dir)
+        .with_context(|| format!("creating {}", args.output.out_dir.display()))?;
     let bar = progress_bar(
         u64::from(args.episodes) * args.masses_kg.len() as u64,
-        args.quiet,
+        args.output.quiet,
     );
     let mut written = Vec::new();
     for (d, (&mass, &label)) in args.masses_kg.iter().zip(&args.labels).enumerate() {
-        let path = args.out_dir.join(format!(
+        let path = args.output.out_dir.join(format!(
             "collect-quad-{:.0}g-seed{seed}.mcap",
             mass * 1000.0
         ));
-        make_room(&path, args.force)?;
+        make_room(&path, args.output.force)?;
         bar.set_message(format!("{:.0} g", mass * 1000.0));
         let params = QuadcopterParams {
             payload_mass_kg: mass,

@@ -43,7 +43,7 @@ fn main() -> ExitCode {
         let clock = mission.clock()?;
         let seed = mission.launch()?.seed;
         if let Some(Command::Collect(args)) = &cli.command {
-            let seed = args.seed.unwrap_or(seed);
+            let seed = args.output.seed.unwrap_or(seed);
             for d in collect::collect(args, &cfg, &clock, &mission, seed)? {
                 println!(
                     "wrote {}: {} transitions, payload untracked at {} ticks",
@@ -55,7 +55,7 @@ fn main() -> ExitCode {
             return Ok(ExitCode::SUCCESS);
         }
         if let Some(Command::CollectQuad(args)) = &cli.command {
-            let seed = args.seed.unwrap_or(seed);
+            let seed = args.output.seed.unwrap_or(seed);
             for d in collect_quad::collect_quad(args, &mission, seed)? {
                 println!("wrote {}: {} transitions", d.path.display(), d.transitions);
             }
