@@ -70,6 +70,37 @@ pub fn assert_domain_closes(prefix: &str) {
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
+/// Owns a test's iceoryx2 prefix: when dropped — also when the test panics — it closes the
+/// domain and removes whatever file of the prefix is still left (the test owns the prefix,
+/// so nothing else can be using it), so a failing test leaves nothing behind either.
+#[derive(Debug)]
+pub struct DomainGuard {
+    prefix: String,
+}
+
+impl DomainGuard {
+    /// A fresh unique prefix for test `tag`, cleaned up on drop.
+    pub fn new(tag: &str) -> Self {
+        Self {
+            prefix: unique_prefix(tag),
+        }
+    }
+
+    /// The prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+}
+
+impl Drop for DomainGuard {
+    fn drop(&mut self) {
+        let _ = runtime::close_domain(&runtime::BusConfig::with_prefix(&self.prefix));
+        for path in leftovers(&self.prefix) {
+            let _ = std::fs::remove_file(&path);
+        }
+    }
+}
+
 /// The directory of the workspace's built binaries (next to the running test's `deps/`).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_default();

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use harness::{bin, bin_dir, unique_prefix, wait_for_line, workspace_root, ChildGuard, TempDir};
+use harness::{bin, bin_dir, wait_for_line, workspace_root, ChildGuard, TempDir};
 
 fn mission(dir: &Path, prefix: &str, probe_s: f64, duration: Option<f64>) -> PathBuf {
     let iox = workspace_root().join("config/iceoryx2.toml");
@@ -71,7 +71,8 @@ fn log_path(stdout: &str) -> PathBuf {
 #[test]
 fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
     let tmp = TempDir::new("launch").unwrap();
-    let prefix = unique_prefix("launch");
+    let domain = harness::DomainGuard::new("launch");
+    let prefix = domain.prefix().to_owned();
     let config = mission(tmp.path(), &prefix, 1.5, None);
     let out = launch(&config).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -112,7 +113,8 @@ fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
 #[test]
 fn sigint_to_launch_stops_every_process_cleanly_and_finishes_the_log() {
     let tmp = TempDir::new("launch_int").unwrap();
-    let prefix = unique_prefix("launch_int");
+    let domain = harness::DomainGuard::new("launch_int");
+    let prefix = domain.prefix().to_owned();
     let config = mission(tmp.path(), &prefix, 60.0, None);
     let mut child = ChildGuard::spawn("launch.sh", &mut launch(&config)).unwrap();
     let mut lines = child.stdout_lines().unwrap();
@@ -149,7 +151,8 @@ fn sigint_to_launch_stops_every_process_cleanly_and_finishes_the_log() {
 #[test]
 fn launch_exits_non_zero_when_a_process_fails_and_still_keeps_the_log() {
     let tmp = TempDir::new("launch_fail").unwrap();
-    let prefix = unique_prefix("launch_fail");
+    let domain = harness::DomainGuard::new("launch_fail");
+    let prefix = domain.prefix().to_owned();
     // A negative duration is rejected by bus_probe's config validation.
     let config = mission(tmp.path(), &prefix, -1.0, Some(3.0));
     let out = launch(&config).output().unwrap();

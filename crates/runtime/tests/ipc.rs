@@ -6,7 +6,7 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use harness::{assert_domain_closes, unique_prefix, wait_for_line, ChildGuard};
+use harness::{assert_domain_closes, wait_for_line, ChildGuard};
 use runtime::{Bus, BusConfig, EventLoop, Flow, Input, LoopStats, Shutdown, Wake};
 use shared_types::topics::PAYLOAD_OBSERVATION;
 use shared_types::PayloadObservation;
@@ -93,7 +93,8 @@ fn child_role() {
 
 #[test]
 fn ten_thousand_messages_at_1khz_cross_processes_without_loss_or_reordering() {
-    let prefix = unique_prefix("ipc10k");
+    let domain = harness::DomainGuard::new("ipc10k");
+    let prefix = domain.prefix().to_owned();
     {
         let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_subscriber").unwrap();
         let sub = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
@@ -134,7 +135,8 @@ fn ten_thousand_messages_at_1khz_cross_processes_without_loss_or_reordering() {
 
 #[test]
 fn a_paused_publisher_produces_missed_deadline_reports() {
-    let prefix = unique_prefix("pause");
+    let domain = harness::DomainGuard::new("pause");
+    let prefix = domain.prefix().to_owned();
     {
         let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_subscriber").unwrap();
         let sub = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
@@ -207,7 +209,8 @@ fn a_paused_publisher_produces_missed_deadline_reports() {
 
 #[test]
 fn a_killed_publisher_is_cleaned_up_and_a_restarted_one_reconnects() {
-    let prefix = unique_prefix("kill9");
+    let domain = harness::DomainGuard::new("kill9");
+    let prefix = domain.prefix().to_owned();
     {
         let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_subscriber").unwrap();
         let sub = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
@@ -266,7 +269,8 @@ fn a_killed_publisher_is_cleaned_up_and_a_restarted_one_reconnects() {
 }
 
 fn shuts_down_gracefully_on(signal: i32) {
-    let prefix = unique_prefix("signal");
+    let domain = harness::DomainGuard::new("signal");
+    let prefix = domain.prefix().to_owned();
     let mut child = spawn_child("signal_loop", &prefix, &[]);
     let mut lines = child.stdout_lines().unwrap();
     assert!(wait_for_line(&mut lines, Duration::from_secs(10), |l| l

@@ -3,7 +3,6 @@
 
 use std::time::{Duration, Instant};
 
-use harness::unique_prefix;
 use runtime::lockstep::{await_step, Awaited};
 use runtime::{Bus, BusConfig, Shutdown};
 use shared_types::topics::VELOCITY_COMMAND;
@@ -20,7 +19,8 @@ fn command(step: u64) -> VelocityCommand {
 
 #[test]
 fn await_step_returns_the_awaited_tick_skipping_stale_ones_and_times_out_otherwise() {
-    let prefix = unique_prefix("lockstep");
+    let domain = harness::DomainGuard::new("lockstep");
+    let prefix = domain.prefix().to_owned();
     {
         let cfg = BusConfig::with_prefix(&prefix);
         let world = Bus::open(&cfg, "world").unwrap();

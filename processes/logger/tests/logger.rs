@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use harness::{
-    assert_domain_closes, unique_prefix, wait_for_no_leftovers, write_mission, ChildGuard, TempDir,
-};
+use harness::{assert_domain_closes, wait_for_no_leftovers, write_mission, ChildGuard, TempDir};
 use runtime::{Bus, BusConfig};
 use shared_types::topics::{HEALTH, PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
 use shared_types::{PayloadObservation, VelocityCommand};
@@ -69,7 +67,8 @@ fn publish(prefix: &str, n: u64) {
 #[test]
 fn the_log_read_back_holds_exactly_what_was_published() {
     let tmp = TempDir::new("logger").unwrap();
-    let prefix = unique_prefix("logger");
+    let domain = harness::DomainGuard::new("logger");
+    let prefix = domain.prefix().to_owned();
     let (mut logger, output) = start_logger(tmp.path(), &prefix, 1.0);
     publish(&prefix, 1000);
     std::thread::sleep(Duration::from_millis(300));
@@ -148,7 +147,8 @@ fn the_log_read_back_holds_exactly_what_was_published() {
 #[test]
 fn a_logger_that_falls_behind_counts_every_message_it_lost() {
     let tmp = TempDir::new("logger_burst").unwrap();
-    let prefix = unique_prefix("logger_burst");
+    let domain = harness::DomainGuard::new("logger_burst");
+    let prefix = domain.prefix().to_owned();
     let (mut logger, output) = start_logger(tmp.path(), &prefix, 1.0);
     let sent = 20_000u64;
     {
@@ -199,7 +199,8 @@ fn a_logger_that_falls_behind_counts_every_message_it_lost() {
 #[test]
 fn a_sigkilled_logger_leaves_a_file_readable_up_to_its_last_flush() {
     let tmp = TempDir::new("logger_kill").unwrap();
-    let prefix = unique_prefix("logger_kill");
+    let domain = harness::DomainGuard::new("logger_kill");
+    let prefix = domain.prefix().to_owned();
     let (mut logger, output) = start_logger(tmp.path(), &prefix, 0.2);
     publish(&prefix, 200);
     // Several flush periods pass after the last message: all of it is on disk.
@@ -255,7 +256,8 @@ fn logger_info_on_a_file_that_is_not_mcap_names_the_file() {
 #[test]
 fn a_bad_config_stops_the_logger_with_an_error_naming_file_and_key() {
     let tmp = TempDir::new("logger_cfg").unwrap();
-    let prefix = unique_prefix("logger_cfg");
+    let domain = harness::DomainGuard::new("logger_cfg");
+    let prefix = domain.prefix().to_owned();
     let mission = write_mission(
         tmp.path(),
         &prefix,

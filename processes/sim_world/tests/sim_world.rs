@@ -4,7 +4,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use harness::{assert_domain_closes, unique_prefix, write_mission, ChildGuard, TempDir};
+use harness::{assert_domain_closes, write_mission, ChildGuard, TempDir};
 use runtime::lockstep::{await_step, Awaited};
 use runtime::{Bus, BusConfig, Shutdown};
 use shared_types::topics::{PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, VELOCITY_COMMAND};
@@ -35,7 +35,8 @@ struct Flight {
 /// Plays the planner for a lockstep run: answers every tick's observation with vx = 0.5,
 /// except `skip`.
 fn fly_lockstep(tag: &str, seed_dir: &TempDir, skip: Option<u64>, timeout_s: f64) -> Flight {
-    let prefix = unique_prefix(tag);
+    let domain = harness::DomainGuard::new(tag);
+    let prefix = domain.prefix().to_owned();
     let clock = format!("mode = \"lockstep\"\nlockstep_timeout_s = {timeout_s}");
     let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_planner").unwrap();
     // Subscribers first, then the command publisher (the lockstep start-up contract).
@@ -117,7 +118,8 @@ fn a_missing_command_in_lockstep_is_a_missed_deadline_and_the_drone_hovers() {
 #[test]
 fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
     let dir = TempDir::new("simworld_rt").unwrap();
-    let prefix = unique_prefix("simworld_rt");
+    let domain = harness::DomainGuard::new("simworld_rt");
+    let prefix = domain.prefix().to_owned();
     let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_listener").unwrap();
     let obs = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
     let truth = bus.subscriber(SIM_GROUND_TRUTH, 64).unwrap();
@@ -173,7 +175,8 @@ fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
 #[test]
 fn a_bad_world_parameter_is_named() {
     let dir = TempDir::new("simworld_bad").unwrap();
-    let prefix = unique_prefix("simworld_bad");
+    let domain = harness::DomainGuard::new("simworld_bad");
+    let prefix = domain.prefix().to_owned();
     let mission = write_mission(
         dir.path(),
         &prefix,

@@ -1,5 +1,9 @@
-//! Planning: trajectory optimisers over an [`objective::Objective`].
+//! Planning: trajectory optimisers over an [`objective::Objective`], the reference paths and
+//! waypoint logic, and the tracking cost.
 
 pub mod cem;
+pub mod cost;
 pub mod objective;
+pub mod paths;
 pub mod random_shooting;
+pub mod waypoints;
