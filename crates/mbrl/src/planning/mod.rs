@@ -3,6 +3,7 @@
 
 pub mod cem;
 pub mod cost;
+pub mod model_objective;
 pub mod objective;
 pub mod paths;
 pub mod random_shooting;
