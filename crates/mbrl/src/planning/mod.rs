@@ -2,6 +2,7 @@
 //! waypoint logic, and the tracking cost.
 
 pub mod cem;
+pub mod controllers;
 pub mod cost;
 pub mod model_objective;
 pub mod objective;
