@@ -114,3 +114,37 @@ fn the_tracking_cost_scales_by_sigma_and_penalises_obstacles_and_leaving_the_fra
     assert_eq!(smooth.actions(&[1.0, 0.0], &[0.0]), 1.0 + 4.0);
     assert_eq!(TrackingCost::default().actions(&[1.0, 0.0], &[0.0]), 0.0);
 }
+
+#[test]
+fn the_obstacle_detour_clears_its_keep_out_region() {
+    use mbrl::planning::paths::obstacle_detour;
+    let (path, k) = obstacle_detour(40, DEFAULT_AREA);
+    let cost = TrackingCost {
+        keep_out: Some(k),
+        ..Default::default()
+    };
+    for p in &path.points {
+        assert!(cost.step(p, p) < 1.0, "waypoint {p:?} inside the obstacle");
+    }
+    // The straight line would not have.
+    assert!(cost.step(&[0.5, 0.5, DEFAULT_AREA], &[0.5, 0.5, DEFAULT_AREA]) > 1.0);
+}
+
+#[test]
+fn the_pickup_schedule_names_its_events_at_segment_starts() {
+    use mbrl::planning::paths::{moving_target, pickup_carry_dropoff, schedule_at, ScheduleEvent};
+    let s = pickup_carry_dropoff(circle(50, DEFAULT_AREA), 40, DEFAULT_AREA);
+    assert_eq!(schedule_at(&s, 0), Some((0, None)));
+    assert_eq!(schedule_at(&s, 40), Some((1, Some(ScheduleEvent::Pickup))));
+    assert_eq!(schedule_at(&s, 41), Some((1, None)));
+    assert_eq!(schedule_at(&s, 80), Some((2, Some(ScheduleEvent::Dropoff))));
+    assert_eq!(schedule_at(&s, 120), None);
+    let m = moving_target(100, DEFAULT_AREA);
+    assert_eq!(m.points.len(), 100);
+    assert_ne!(m.points[0], m.points[10], "the target moves");
+    use mbrl::planning::controllers::ControllerKind;
+    for k in ControllerKind::ALL {
+        assert_eq!(ControllerKind::from_name(k.name()), Some(k));
+    }
+    assert_eq!(ControllerKind::from_name("lqr"), None);
+}

@@ -41,6 +41,11 @@ impl ControllerKind {
         ControllerKind::Pid,
     ];
 
+    /// The kind with this config name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The config name (`latent`, `known_latent`, `history`, `no_history`, `pid`).
     pub fn name(self) -> &'static str {
         match self {

@@ -1,5 +1,6 @@
 //! Reference paths in normalised image coordinates (u/640, v/480, area/(640·480)), as in
-//! the method's experiments (DESIGN.md §1): hover, square, circle, figure-8, sine.
+//! the method's experiments (DESIGN.md §1): hover, square, circle, figure-8, sine, a detour
+//! around an obstacle, a moving target, and the pickup → carry → dropoff schedule.
 
 /// A normalised observation or target: (u, v, area).
 pub type Point = [f32; 3];
@@ -103,4 +104,110 @@ pub fn sine(n: usize, area: f32) -> Path {
         points,
         closed: false,
     }
+}
+
+/// A path from the left of the image to the right that detours above a square obstacle in
+/// the middle; returns the path and the obstacle's keep-out region (for the cost).
+pub fn obstacle_detour(n: usize, area: f32) -> (Path, crate::planning::cost::KeepOut) {
+    let keep_out = crate::planning::cost::KeepOut {
+        u_min: 0.42,
+        u_max: 0.58,
+        v_min: 0.42,
+        v_max: 0.58,
+    };
+    let n = n.max(3);
+    let points = (0..n)
+        .map(|i| {
+            let u = 0.15 + 0.7 * i as f32 / (n - 1) as f32;
+            // A smooth bump that clears the obstacle's top edge by 0.08 at its centre.
+            let bump = (-((u - 0.5) / 0.12).powi(2)).exp();
+            [u, 0.5 - 0.16 * bump, area]
+        })
+        .collect();
+    (
+        Path {
+            name: "obstacle",
+            points,
+            closed: false,
+        },
+        keep_out,
+    )
+}
+
+/// A target that moves by itself along a Lissajous figure, one position per tick for
+/// `ticks` ticks: the follower's goals are where the target will be.
+pub fn moving_target(ticks: usize, area: f32) -> Path {
+    let n = ticks.max(1);
+    let points = (0..n)
+        .map(|k| {
+            let t = k as f32 * 0.25;
+            let tau = std::f32::consts::TAU;
+            [
+                0.5 + 0.25 * (tau * t / 20.0).sin(),
+                0.45 + 0.15 * (tau * t / 13.0).sin(),
+                area,
+            ]
+        })
+        .collect();
+    Path {
+        name: "moving_target",
+        points,
+        closed: false,
+    }
+}
+
+/// A change of the dynamics during a mission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScheduleEvent {
+    /// The payload is picked up (a string is now attached).
+    Pickup,
+    /// The payload is dropped off.
+    Dropoff,
+}
+
+/// One stretch of a mission: a path flown for a number of ticks, with an event at its start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// What happens as the segment starts.
+    pub event: Option<ScheduleEvent>,
+    /// The path of the segment.
+    pub path: Path,
+    /// Ticks spent on it.
+    pub ticks: usize,
+}
+
+/// Pickup → carry → dropoff → fly again: hover without payload at the pickup point, pick it
+/// up, carry it along `carry`, drop it off, fly `carry` again without it. Every event
+/// changes the dynamics, so adaptation restarts there.
+pub fn pickup_carry_dropoff(carry: Path, ticks_per_segment: usize, area: f32) -> Vec<Segment> {
+    let first = carry.points.first().copied().unwrap_or([0.5, 0.5, area]);
+    vec![
+        Segment {
+            event: None,
+            path: hover(first),
+            ticks: ticks_per_segment,
+        },
+        Segment {
+            event: Some(ScheduleEvent::Pickup),
+            path: carry.clone(),
+            ticks: ticks_per_segment,
+        },
+        Segment {
+            event: Some(ScheduleEvent::Dropoff),
+            path: carry,
+            ticks: ticks_per_segment,
+        },
+    ]
+}
+
+/// The segment index and the event (if any) at tick `k` of a schedule; `None` past its end.
+pub fn schedule_at(segments: &[Segment], k: usize) -> Option<(usize, Option<ScheduleEvent>)> {
+    let mut start = 0;
+    for (i, s) in segments.iter().enumerate() {
+        if k < start + s.ticks {
+            return Some((i, if k == start { s.event } else { None }));
+        }
+        start += s.ticks;
+    }
+    None
 }
