@@ -5,8 +5,9 @@
 #   scripts/launch.sh [--config FILE] [--duration S] [--no-build]
 #
 # The logger starts first (so it sees everything), then `[launch] processes` in order. The run
-# ends after `--duration` / `[launch] duration_s`, when every other process has exited, or on
-# Ctrl-C / SIGTERM, which are forwarded to every process. The other processes are stopped
+# ends after `--duration` / `[launch] duration_s`, as soon as any other process exits (the
+# simulator when its flight is done, or a process that failed), or on Ctrl-C / SIGTERM, which
+# are forwarded to every process. The other processes are stopped
 # first, the logger last, so the log holds everything and is finished. Prints `log: PATH`
 # and the log's summary; exits non-zero if any process failed.
 #
@@ -114,13 +115,13 @@ done
 echo "launch.sh: run $run_id: ${names[*]} (prefix $prefix)" >&2
 
 alive() { kill -0 "$1" 2>/dev/null; }
-others_alive() {
+all_others_alive() {
     local i
     for i in "${!pids[@]}"; do
         [ "$i" -eq 0 ] && continue
-        alive "${pids[$i]}" && return 0
+        alive "${pids[$i]}" || return 1
     done
-    return 1
+    return 0
 }
 
 start_s=$SECONDS
@@ -129,7 +130,7 @@ deadline_ms=""
 start_ms=$(date +%s%3N)
 while [ "$stopping" = 0 ]; do
     alive "$logger_pid" || break
-    [ "${#pids[@]}" -gt 1 ] && ! others_alive && break
+    [ "${#pids[@]}" -gt 1 ] && ! all_others_alive && break
     if [ -n "$deadline_ms" ] && [ $(( $(date +%s%3N) - start_ms )) -ge "$deadline_ms" ]; then
         break
     fi

@@ -131,16 +131,19 @@ impl<T: WireMessage> Subscriber<T> {
             })
     }
 
-    /// Blocks up to `timeout` for a wake-up event; returns whether one came.
+    /// Blocks up to `timeout` for a wake-up event; returns whether one came. A signal
+    /// arriving meanwhile (SIGINT/SIGTERM, handled by [`crate::Shutdown`]) ends the wait
+    /// early without an error; the caller looks at its shutdown flag.
     pub fn wait_wakeup(&self, timeout: std::time::Duration) -> Result<bool, ReceiveError> {
         let mut woke = false;
-        self.listener
-            .timed_wait(|_| woke = true, timeout)
-            .map_err(|e| ReceiveError::Wait {
+        match self.listener.timed_wait(|_| woke = true, timeout) {
+            Ok(_) => Ok(woke),
+            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(false),
+            Err(e) => Err(ReceiveError::Wait {
                 topic: self.topic.info.name,
                 source: ipc(e),
-            })?;
-        Ok(woke)
+            }),
+        }
     }
 
     /// Takes the oldest buffered message, if any.

@@ -1,0 +1,229 @@
+//! The whole process set in lockstep — sim_world, latent_estimator, mpc_planner, logger —
+//! spawned as real binaries by launch.sh on a unique prefix, with a model trained here.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use harness::{bin, bin_dir, workspace_root, DomainGuard, TempDir};
+
+/// Collects two small datasets and trains a small latent model into `dir/models`.
+fn model(dir: &Path) -> PathBuf {
+    let mission =
+        harness::write_mission(dir, "lft_mission_", "[sim_world]\nduration_s = 1.0\n").unwrap();
+    let out = Command::new(bin("sim_world"))
+        .arg("--config")
+        .arg(&mission)
+        .args([
+            "collect",
+            "--episodes",
+            "12",
+            "--ticks",
+            "120",
+            "--quiet",
+            "--out-dir",
+        ])
+        .arg(dir.join("data"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let model = dir.join("models/latent.safetensors");
+    let out = Command::new(bin("train"))
+        .arg("--data")
+        .arg(dir.join("data/collect-18cm-seed7.mcap"))
+        .arg("--data")
+        .arg(dir.join("data/collect-30cm-seed7.mcap"))
+        .arg("--out")
+        .arg(&model)
+        .args([
+            "--members",
+            "5",
+            "--hidden",
+            "96,96",
+            "--epochs",
+            "30",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    model
+}
+
+fn mission(dir: &Path, prefix: &str, model: &Path, seconds: f64) -> PathBuf {
+    let iox = workspace_root().join("config/iceoryx2.toml");
+    let text = format!(
+        r#"[launch]
+processes = ["logger", "latent_estimator", "mpc_planner", "sim_world"]
+seed = 5
+
+[bus]
+prefix = "{prefix}"
+iceoryx2_config = "{iox}"
+
+[clock]
+mode = "lockstep"
+
+[logger]
+dir = "logs"
+flush_period_s = 1.0
+
+[sim_world]
+duration_s = {seconds}
+
+[sim_world.world]
+start_pos_m = [0.45, 0.0, 1.35]
+
+[latent_estimator]
+model = "{model}"
+
+[mpc_planner]
+controller = "latent"
+path = "circle"
+model = "{model}"
+population = 100
+elites = 10
+iterations = 3
+"#,
+        iox = iox.display(),
+        model = model.display()
+    );
+    let path = dir.join(format!("{prefix}mission.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Runs the mission; returns every message as (topic, JSON) and the summary.
+fn fly(config: &Path) -> (Vec<(String, serde_json::Value)>, flight_log::LogSummary) {
+    let out = Command::new(workspace_root().join("scripts/launch.sh"))
+        .arg("--config")
+        .arg(config)
+        .arg("--no-build")
+        .env("LF_BIN_DIR", bin_dir())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("log: "))
+        .expect("log: line");
+    let mut messages = Vec::new();
+    let summary = flight_log::read_log(Path::new(log), |m| {
+        messages.push((m.topic.to_owned(), serde_json::from_slice(m.data).unwrap()));
+    })
+    .unwrap();
+    (messages, summary)
+}
+
+#[test]
+fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
+    let tmp = TempDir::new("mission").unwrap();
+    let model = model(tmp.path());
+    let ticks = 240u64; // 60 s
+    let a = DomainGuard::new("mission_a");
+    let (msgs, summary) = fly(&mission(tmp.path(), a.prefix(), &model, 60.0));
+    assert!(summary.complete);
+    for topic in [
+        "latent_flight/payload_observation",
+        "latent_flight/drone_telemetry",
+        "latent_flight/velocity_command",
+        "latent_flight/latent_estimate",
+        "latent_flight/plan_diagnostics",
+        "latent_flight/waypoints",
+        "latent_flight/sim_ground_truth",
+    ] {
+        assert_eq!(summary.count(topic), ticks, "{topic}: {summary}");
+    }
+    assert!(summary.count("latent_flight/health") > 4);
+    // One command per tick, in order, from the planner, none missed.
+    let steps: Vec<u64> = msgs
+        .iter()
+        .filter(|(t, _)| t == "latent_flight/velocity_command")
+        .map(|(_, v)| v["header"]["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, (0..ticks).collect::<Vec<_>>());
+    for (t, v) in &msgs {
+        if t == "latent_flight/health" {
+            assert_eq!(v["missed_deadlines"], 0, "{v}");
+        }
+    }
+    // The flight follows the circle: mean pixel error once started.
+    let mut goal: BTreeMap<u64, (f64, f64, bool)> = BTreeMap::new();
+    for (t, v) in &msgs {
+        if t == "latent_flight/waypoints" {
+            goal.insert(
+                v["header"]["step"].as_u64().unwrap(),
+                (
+                    v["u_px"][0].as_f64().unwrap(),
+                    v["v_px"][0].as_f64().unwrap(),
+                    v["started"] == 1,
+                ),
+            );
+        }
+    }
+    let mut errors = Vec::new();
+    for (t, v) in &msgs {
+        if t == "latent_flight/payload_observation" && v["track_state"] == 2 {
+            let k = v["header"]["step"].as_u64().unwrap();
+            if let Some(&(gu, gv, true)) = goal.get(&k) {
+                errors.push(
+                    (v["u_px"].as_f64().unwrap() - gu).hypot(v["v_px"].as_f64().unwrap() - gv),
+                );
+            }
+        }
+    }
+    assert!(
+        errors.len() > 150,
+        "started late: {} ticks on the path",
+        errors.len()
+    );
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(mean < 40.0, "mean tracking error {mean:.1} px");
+
+    // The same seed: identical payloads (wall-clock fields aside: health and plan time).
+    let b = DomainGuard::new("mission_b");
+    let (again, _) = fly(&mission(tmp.path(), b.prefix(), &model, 60.0));
+    let strip = |m: &[(String, serde_json::Value)]| -> Vec<(String, serde_json::Value)> {
+        m.iter()
+            .filter(|(t, _)| t != "latent_flight/health")
+            .map(|(t, v)| {
+                let mut v = v.clone();
+                if let Some(o) = v.as_object_mut() {
+                    o.remove("plan_time_ms");
+                }
+                (t.clone(), v)
+            })
+            .collect()
+    };
+    let (x, y) = (strip(&msgs), strip(&again));
+    assert_eq!(x.len(), y.len());
+    // Compare in per-topic order (the logger interleaves topics as they arrive).
+    for topic in [
+        "latent_flight/payload_observation",
+        "latent_flight/velocity_command",
+        "latent_flight/latent_estimate",
+        "latent_flight/sim_ground_truth",
+    ] {
+        let pick = |m: &[(String, serde_json::Value)]| {
+            m.iter()
+                .filter(|(t, _)| t == topic)
+                .map(|(_, v)| v.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(pick(&x), pick(&y), "{topic} differs between runs");
+    }
+}
