@@ -78,6 +78,27 @@ for p in logger "${processes[@]}"; do
     [ -x "$bindir/$p" ] || { echo "launch.sh: process '$p' is not built in $bindir" >&2; exit 2; }
 done
 
+# A mission that flies a learned model trains it on first run: datasets from the simulator
+# (data/collect-*.mcap, reused if present), then the model, cached where the mission says.
+model=$(python3 - "$config" <<'EOF'
+import sys, tomllib, pathlib
+path = pathlib.Path(sys.argv[1])
+cfg = tomllib.loads(path.read_text())
+m = cfg.get("mpc_planner", {}).get("model")
+if isinstance(m, str):
+    print((path.parent / m).resolve())
+EOF
+)
+if [ -n "$model" ] && [ ! -f "$model" ]; then
+    echo "launch.sh: no model at $model: collecting data and training one (once)" >&2
+    datadir="$root/data"
+    if [ ! -f "$datadir/collect-18cm-seed1.mcap" ] || [ ! -f "$datadir/collect-30cm-seed1.mcap" ]; then
+        "$bindir/sim_world" --config "$config" collect --out-dir "$datadir" --seed 1 --force
+    fi
+    "$bindir/train" --data "$datadir/collect-18cm-seed1.mcap" \
+        --data "$datadir/collect-30cm-seed1.mcap" --out "$model"
+fi
+
 run_id="$(date +%Y%m%d_%H%M%S)_$$"
 prefix="${base_prefix}${run_id}_"
 mkdir -p "$logdir"
