@@ -1,11 +1,9 @@
 //! Controllers in closed loop with the simulator.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{transitions, HistoryLayout};
-use mbrl::model::latent::{InferenceConfig, LatentMode, LatentPosterior, LatentTraining};
+use mbrl::model::latent::{InferenceConfig, LatentPosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::{train, TrainConfig, Transitions};
 use mbrl::planning::cem::CemConfig;
 use mbrl::planning::controllers::{
     Controller, ControllerKind, MpcController, PidController, PidGains,
@@ -19,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use sim::{SimWorld, SimWorldParams};
 
 mod common;
-use common::{episodes, observe};
+use common::{observe, trained_latent_model};
 
 fn world(length_m: f64, start: [f64; 3], seed: u64) -> SimWorld {
     let mut p = SimWorldParams::default();
@@ -140,41 +138,10 @@ impl Controller for Random {
     fn reset(&mut self) {}
 }
 
-fn trained_latent_model(layout: HistoryLayout) -> (ProbabilisticEnsemble, Transitions) {
-    let mut eps = episodes(0, 16, 120, 1);
-    eps.extend(episodes(1, 16, 120, 2));
-    let data = transitions(layout, &eps);
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let mut model = ProbabilisticEnsemble::new(
-        5,
-        layout.feature_dim() + 1,
-        vec![96, 96],
-        3,
-        Activation::Silu,
-        || rng.random(),
-    )
-    .with_latent(1);
-    let cfg = TrainConfig {
-        batch_size: 64,
-        max_epochs: 30,
-        patience: 30,
-        latent: Some(LatentTraining {
-            dims: 1,
-            mode: LatentMode::Structured {
-                labels: vec![vec![-1.0], vec![1.0]],
-            },
-            beta: 0.1,
-        }),
-        ..Default::default()
-    };
-    train(&mut model, &data, &cfg, |_| {}).unwrap();
-    (model, data)
-}
-
 #[test]
 fn the_latent_controller_flies_a_circle_better_than_zero_and_random_actions() {
     let layout = HistoryLayout::RELEASED;
-    let (model, data) = trained_latent_model(layout);
+    let (model, data) = trained_latent_model(layout, 5);
     let sigma = {
         let n = mbrl::model::normalizer::Normalizer::fit(&data.inputs, data.input_dim);
         [n.std[0], n.std[1], n.std[2]]

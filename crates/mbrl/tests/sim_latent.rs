@@ -2,50 +2,19 @@
 //! online from a few seconds of flight.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{transitions, HistoryLayout};
-use mbrl::model::latent::{InferenceConfig, LatentMode, LatentPosterior, LatentTraining};
-use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::{train, TrainConfig};
-use rand::{Rng, SeedableRng};
+use mbrl::model::latent::{InferenceConfig, LatentPosterior};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 mod common;
-use common::{episodes, LENGTHS};
+use common::{episodes, trained_latent_model, LENGTHS};
 
 #[test]
 fn a_latent_model_tells_an_18_cm_from_a_30_cm_string_on_simulator_data() {
     let layout = HistoryLayout::RELEASED;
-    let mut eps = episodes(0, 16, 120, 1);
-    eps.extend(episodes(1, 16, 120, 2));
-    let data = transitions(layout, &eps);
+    let (model, data) = trained_latent_model(layout, 3);
     assert!(data.rows() > 3500, "{} rows", data.rows());
-
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let mut model = ProbabilisticEnsemble::new(
-        3,
-        layout.feature_dim() + 1,
-        vec![96, 96],
-        3,
-        Activation::Silu,
-        || rng.random(),
-    )
-    .with_latent(1);
-    let cfg = TrainConfig {
-        batch_size: 64,
-        max_epochs: 30,
-        patience: 30,
-        elites: 3,
-        latent: Some(LatentTraining {
-            dims: 1,
-            mode: LatentMode::Structured {
-                labels: vec![vec![-1.0], vec![1.0]],
-            },
-            beta: 0.1,
-        }),
-        ..Default::default()
-    };
-    train(&mut model, &data, &cfg, |_| {}).unwrap();
 
     // Online: about 8 s of flight (32 transitions) of each string, never seen in training.
     for task in [0usize, 1] {

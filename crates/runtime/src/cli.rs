@@ -28,3 +28,64 @@ impl ProcessArgs {
         Ok((mission, bus))
     }
 }
+
+/// What a pipeline process has once started: its mission, clock, seed, bus node and
+/// shutdown flag.
+#[derive(Debug)]
+pub struct ProcessContext {
+    /// The mission file.
+    pub mission: MissionFile,
+    /// Its `[clock]`.
+    pub clock: crate::config::ClockConfig,
+    /// Its `[launch] seed`.
+    pub seed: u64,
+    /// The process's bus node.
+    pub bus: crate::bus::Bus,
+    /// Set by SIGINT/SIGTERM.
+    pub shutdown: crate::shutdown::Shutdown,
+}
+
+/// Starting a process failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StartError {
+    /// The mission file is unreadable or invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The signal handler could not be installed.
+    #[error(transparent)]
+    Shutdown(#[from] crate::error::ShutdownError),
+    /// The bus could not be opened.
+    #[error(transparent)]
+    Bus(#[from] crate::error::BusError),
+}
+
+impl ProcessArgs {
+    /// Loads the mission, installs the SIGINT/SIGTERM handler and opens the node `name`.
+    pub fn start(&self, name: &str) -> Result<ProcessContext, StartError> {
+        let (mission, bus_cfg) = self.load()?;
+        let clock = mission.clock()?;
+        let seed = mission.launch()?.seed;
+        let shutdown = crate::shutdown::Shutdown::install()?;
+        let bus = crate::bus::Bus::open(&bus_cfg, name)?;
+        Ok(ProcessContext {
+            mission,
+            clock,
+            seed,
+            bus,
+            shutdown,
+        })
+    }
+}
+
+/// The body of a process's `main`: logging to stderr, the body's error (with its causes,
+/// through the alternate `{:#}` format) logged, and the exit code.
+pub fn process_main<E: std::fmt::Display>(
+    body: impl FnOnce() -> Result<std::process::ExitCode, E>,
+) -> std::process::ExitCode {
+    crate::logging::init_logging();
+    body().unwrap_or_else(|e| {
+        tracing::error!("{e:#}");
+        std::process::ExitCode::FAILURE
+    })
+}

@@ -30,7 +30,7 @@ mod shutdown;
 mod subscriber;
 
 pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
-pub use cli::ProcessArgs;
+pub use cli::{process_main, ProcessArgs, ProcessContext, StartError};
 pub use clock::{monotonic_ns, realtime_ns};
 pub use error::{BusError, LoopError, ReceiveError, SendError, ShutdownError};
 pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};

@@ -11,9 +11,9 @@ use mbrl::model::latent::{InferenceConfig, LatentPosterior};
 use mbrl::model::model_file::ModelFile;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use runtime::config::{ClockConfig, ClockMode, MissionFile};
+use runtime::config::{ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
-use runtime::{Bus, HealthReporter, LoopStats, Shutdown};
+use runtime::{HealthReporter, LoopStats, ProcessContext};
 use serde::Deserialize;
 use shared_types::topics::{LATENT_ESTIMATE, PAYLOAD_OBSERVATION, TASK_EVENT, VELOCITY_COMMAND};
 use shared_types::{LatentEstimate, ProcessState, TrackState};
@@ -73,13 +73,8 @@ impl EstimatorConfig {
 }
 
 /// Runs until shutdown.
-pub fn run(
-    cfg: &EstimatorConfig,
-    clock: &ClockConfig,
-    seed: u64,
-    bus: &Bus,
-    shutdown: &Shutdown,
-) -> anyhow::Result<ExitCode> {
+pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
+    let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
     if clock.mode != ClockMode::Lockstep {
         bail!("latent_estimator runs in lockstep only so far ([clock] mode = \"lockstep\"); real time is the next part of issue 6");
     }

@@ -17,19 +17,10 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
     let cli = Cli::parse();
-    let result = (|| -> anyhow::Result<ExitCode> {
-        let (mission, bus_cfg) = cli.process.load()?;
-        let cfg = run::PlannerConfig::from_mission(&mission)?;
-        let clock = mission.clock()?;
-        let seed = mission.launch()?.seed;
-        let shutdown = runtime::Shutdown::install()?;
-        let bus = runtime::Bus::open(&bus_cfg, "mpc_planner")?;
-        run::run(&cfg, &clock, seed, &bus, &shutdown)
-    })();
-    result.unwrap_or_else(|e| {
-        tracing::error!("{e:#}");
-        ExitCode::FAILURE
+    runtime::process_main(|| -> anyhow::Result<ExitCode> {
+        let ctx = cli.process.start("mpc_planner")?;
+        let cfg = run::PlannerConfig::from_mission(&ctx.mission)?;
+        run::run(&cfg, &ctx)
     })
 }

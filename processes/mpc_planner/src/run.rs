@@ -15,9 +15,9 @@ use mbrl::planning::controllers::{
 use mbrl::planning::cost::TrackingCost;
 use mbrl::planning::paths::{circle, figure8, hover, sine, square, Path, Point, DEFAULT_AREA};
 use mbrl::planning::waypoints::WaypointFollower;
-use runtime::config::{ClockConfig, ClockMode, MissionFile};
+use runtime::config::{ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
-use runtime::{Bus, HealthReporter, LoopStats, Shutdown};
+use runtime::{HealthReporter, LoopStats, ProcessContext};
 use serde::Deserialize;
 use shared_types::topics::{
     LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, VELOCITY_COMMAND, WAYPOINTS,
@@ -205,13 +205,8 @@ fn controller(
 }
 
 /// Runs until shutdown.
-pub fn run(
-    cfg: &PlannerConfig,
-    clock: &ClockConfig,
-    seed: u64,
-    bus: &Bus,
-    shutdown: &Shutdown,
-) -> anyhow::Result<ExitCode> {
+pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
+    let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
     if clock.mode != ClockMode::Lockstep {
         bail!("mpc_planner runs in lockstep only so far ([clock] mode = \"lockstep\"); real time is the next part of issue 6");
     }

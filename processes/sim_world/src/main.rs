@@ -32,10 +32,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
     let cli = Cli::parse();
-    let result = (|| -> anyhow::Result<ExitCode> {
-        let (mission, bus_cfg) = cli.process.load()?;
+    runtime::process_main(|| -> anyhow::Result<ExitCode> {
+        let (mission, _) = cli.process.load()?;
         let mut cfg = run::SimWorldConfig::from_mission(&mission)?;
         if let Some(d) = cli.duration_s {
             cfg.duration_s = d;
@@ -61,12 +60,7 @@ fn main() -> ExitCode {
             }
             return Ok(ExitCode::SUCCESS);
         }
-        let shutdown = runtime::Shutdown::install()?;
-        let bus = runtime::Bus::open(&bus_cfg, "sim_world")?;
-        run::run(&cfg, &clock, seed, &bus, &shutdown)
-    })();
-    result.unwrap_or_else(|e| {
-        tracing::error!("{e:#}");
-        ExitCode::FAILURE
+        let ctx = cli.process.start("sim_world")?;
+        run::run(&cfg, &ctx)
     })
 }

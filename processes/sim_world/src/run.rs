@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
 use runtime::{
-    Bus, EventLoop, Flow, HealthReporter, Input, LoopStats, Publisher, Shutdown, Subscriber, Wake,
+    EventLoop, Flow, HealthReporter, Input, LoopStats, Publisher, Shutdown, Subscriber, Wake,
 };
 use serde::Deserialize;
 use shared_types::topics::{
@@ -93,13 +93,8 @@ struct Summary {
 }
 
 /// Runs the simulator until the configured duration has been flown or shutdown.
-pub fn run(
-    cfg: &SimWorldConfig,
-    clock: &ClockConfig,
-    seed: u64,
-    bus: &Bus,
-    shutdown: &Shutdown,
-) -> anyhow::Result<ExitCode> {
+pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Result<ExitCode> {
+    let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
     let mut world = SimWorld::new(cfg.world.clone(), seed).context("building the world")?;
     let mut ports = Ports {
         observation: bus.publisher(PAYLOAD_OBSERVATION)?,

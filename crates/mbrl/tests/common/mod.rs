@@ -1,7 +1,11 @@
 //! Simulator episodes for the tests that need real flight data.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
-use mbrl::model::history::{normalise_obs, Tick};
+use mbrl::model::ensemble_mlp::Activation;
+use mbrl::model::history::{normalise_obs, transitions, HistoryLayout, Tick};
+use mbrl::model::latent::{LatentMode, LatentTraining};
+use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use mbrl::model::trainer::{train, TrainConfig, Transitions};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,4 +48,41 @@ pub fn observe(world: &SimWorld, step: u64) -> Option<[f32; 3]> {
     let o = world.observation(step);
     matches!(o.track(), Some(TrackState::Stable | TrackState::Held))
         .then(|| normalise_obs(o.u_px, o.v_px, o.area_px))
+}
+
+/// A latent model (structured, labels −1 / +1) meta-trained on 16 episodes × 120 ticks of
+/// each string, with its training data.
+pub fn trained_latent_model(
+    layout: HistoryLayout,
+    members: usize,
+) -> (ProbabilisticEnsemble, Transitions) {
+    let mut eps = episodes(0, 16, 120, 1);
+    eps.extend(episodes(1, 16, 120, 2));
+    let data = transitions(layout, &eps);
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut model = ProbabilisticEnsemble::new(
+        members,
+        layout.feature_dim() + 1,
+        vec![96, 96],
+        3,
+        Activation::Silu,
+        || rng.random(),
+    )
+    .with_latent(1);
+    let cfg = TrainConfig {
+        batch_size: 64,
+        max_epochs: 30,
+        patience: 30,
+        elites: members,
+        latent: Some(LatentTraining {
+            dims: 1,
+            mode: LatentMode::Structured {
+                labels: vec![vec![-1.0], vec![1.0]],
+            },
+            beta: 0.1,
+        }),
+        ..Default::default()
+    };
+    train(&mut model, &data, &cfg, |_| {}).unwrap();
+    (model, data)
 }
