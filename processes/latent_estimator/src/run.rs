@@ -157,7 +157,15 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
             ticks.drain(..ticks.len() - keep);
         }
         pending_obs.retain(|&s, _| s + 8 > k);
-        let window = transitions(layout, &[(with_now, 0)]);
+        let mut window = transitions(layout, &[(with_now, 0)]);
+        // Ticks before the window are kept only as history: drop their rows, whose own
+        // history would be padded (the episode-start fill) rather than what was flown.
+        let excess = window.rows().saturating_sub(cfg.window);
+        if excess > 0 {
+            window.inputs.drain(..excess * window.input_dim);
+            window.targets.drain(..excess * window.target_dim);
+            window.tasks.drain(..excess);
+        }
         let steps = if window.rows() > 0 {
             q.run(&model, &window, &mut rng, cfg.steps_per_tick, Duration::MAX)
         } else {
