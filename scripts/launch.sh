@@ -187,6 +187,9 @@ done
 echo "launch.sh: run took $((SECONDS - start_s)) s" >&2
 if [ -f "$log" ]; then
     "$bindir/logger" info "$log" >&2 || failed=1
+    if [ -x "$bindir/analyze" ]; then
+        "$bindir/analyze" "$log" || failed=1
+    fi
     echo "log: $log"
 else
     echo "launch.sh: no log was written" >&2
