@@ -160,6 +160,10 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
         if t == "latent_flight/health" {
             assert_eq!(v["missed_deadlines"], 0, "{v}");
         }
+        if t == "latent_flight/plan_diagnostics" && v["iterations"].as_u64() == Some(3) {
+            // The predicted payload path: now and the 5 planned ticks.
+            assert_eq!(v["path_len"], 6, "{v}");
+        }
     }
     // The flight follows the circle: mean pixel error once started.
     let mut goal: BTreeMap<u64, (f64, f64, bool)> = BTreeMap::new();

@@ -73,6 +73,44 @@ fn every_particle_keeps_one_member_for_the_whole_horizon() {
 }
 
 #[test]
+fn the_predicted_path_is_the_mean_over_the_candidate_s_particles() {
+    let layout = HistoryLayout {
+        obs_history: 2,
+        action_history: 2,
+    };
+    let model = reporting_model(layout);
+    let history = HistoryWindow::new(layout, [0.1, 0.5, 0.001]);
+    let mut scratch = RolloutScratch::new(&model, &history, 10, B, 2);
+    let goals = [[0.0, 0.5, 0.001]; H + 1];
+    let cost = TrackingCost::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut obj = ModelObjective {
+        model: &model,
+        history: &history,
+        latent: None,
+        goals: &goals,
+        cost: &cost,
+        previous_action: [0.0; 3],
+        scratch: &mut scratch,
+        rng: &mut rng,
+    };
+    let path = obj.predict_path(&[0.0; H * 3]).to_vec();
+    assert_eq!(path.len(), H + 1);
+    assert_eq!(
+        path[0],
+        [0.1, 0.5, 0.001],
+        "starts at the current observation"
+    );
+    // B particles, one per member: the mean step is 0.01 · (1 + 2 + 3 + 4) / 4 = 0.025.
+    for (t, p) in path.iter().enumerate() {
+        assert!(
+            (p[0] - (0.1 + 0.025 * t as f32)).abs() < 1e-5,
+            "step {t}: {p:?}"
+        );
+    }
+}
+
+#[test]
 fn the_same_seed_gives_the_same_costs_and_plan() {
     let layout = HistoryLayout::RELEASED;
     let mut rng0 = ChaCha8Rng::seed_from_u64(3);

@@ -301,6 +301,13 @@ pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode
             budget_exhausted: u8::from(plan.is_some_and(|p| p.budget_exhausted)),
             ..Default::default()
         };
+        let path = ctl.predicted_path();
+        d.path_len = path.len().min(shared_types::MAX_PATH_POINTS) as u8;
+        for (i, p) in path.iter().take(shared_types::MAX_PATH_POINTS).enumerate() {
+            d.path_u_px[i] = p[0] * 640.0;
+            d.path_v_px[i] = p[1] * 480.0;
+            d.path_area_px[i] = p[2] * 640.0 * 480.0;
+        }
         d.header.step = k;
         d.header.stamp_ns = obs.header.stamp_ns;
         diagnostics.send(d)?;

@@ -71,6 +71,11 @@ pub trait Controller {
     fn last_plan(&self) -> Option<PlanOutcome> {
         None
     }
+    /// The payload path the last plan predicts (current observation first; empty for
+    /// controllers without a model).
+    fn predicted_path(&self) -> &[Point] {
+        &[]
+    }
 }
 
 /// PID gains on the pixel error, per axis (u → vx, v → −vz, area → −vy).
@@ -166,6 +171,7 @@ pub struct MpcController {
     rng: ChaCha8Rng,
     last_action: [f32; ACTION_DIM],
     last_plan: Option<PlanOutcome>,
+    path: Vec<Point>,
     /// Time budget per plan (the anytime deadline); `None`: all iterations.
     pub budget: Option<std::time::Duration>,
 }
@@ -205,6 +211,7 @@ impl MpcController {
             rng: ChaCha8Rng::seed_from_u64(seed),
             last_action: [0.0; ACTION_DIM],
             last_plan: None,
+            path: Vec::with_capacity(16),
             budget: None,
         }
     }
@@ -250,6 +257,8 @@ impl Controller for MpcController {
         };
         let outcome = self.cem.optimize(&mut objective, deadline);
         let s = self.cem.solution();
+        self.path.clear();
+        self.path.extend_from_slice(objective.predict_path(s));
         self.last_action = [s[0], s[1], s[2]];
         self.cem.shift();
         self.last_plan = Some(outcome);
@@ -271,5 +280,9 @@ impl Controller for MpcController {
 
     fn last_plan(&self) -> Option<PlanOutcome> {
         self.last_plan
+    }
+
+    fn predicted_path(&self) -> &[Point] {
+        &self.path
     }
 }

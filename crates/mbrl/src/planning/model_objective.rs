@@ -41,9 +41,17 @@ pub struct RolloutScratch {
     parallel: ParallelScratch,
     /// Forward passes run (for diagnostics and tests).
     pub forward_passes: u64,
+    // Mean over particles of candidate 0's predicted observations, step by step.
+    path: Vec<[f32; OBS_DIM]>,
 }
 
 impl RolloutScratch {
+    /// The mean predicted path (current observation first) of the first candidate of the
+    /// last evaluation; see [`ModelObjective::predict_path`].
+    pub fn predicted_path(&self) -> &[[f32; OBS_DIM]] {
+        &self.path
+    }
+
     /// Each particle's accumulated tracking cost from the last evaluation (particle i of
     /// candidate c is index c · particles + i).
     pub fn particle_costs(&self) -> &[f32] {
@@ -78,6 +86,7 @@ impl RolloutScratch {
             output: vec![0.0; b * r * 2 * model.output_dim()],
             parallel: ParallelScratch::new(model.net.shape(), threads),
             forward_passes: 0,
+            path: Vec::with_capacity(16),
         }
     }
 }
@@ -102,6 +111,17 @@ pub struct ModelObjective<'a> {
     pub rng: &'a mut ChaCha8Rng,
 }
 
+impl ModelObjective<'_> {
+    /// Rolls `sequence` (`horizon × action_dim`) out with the particles of one candidate and
+    /// returns the mean predicted path, current observation first (`horizon + 1` points): what
+    /// the planner expects the payload to do. Consumes the sampling stream like a plan does.
+    pub fn predict_path(&mut self, sequence: &[f32]) -> &[[f32; OBS_DIM]] {
+        let mut cost = [0.0f32];
+        self.evaluate(sequence, &mut cost);
+        &self.scratch.path
+    }
+}
+
 impl Objective for ModelObjective<'_> {
     fn evaluate(&mut self, sequences: &[f32], costs: &mut [f32]) {
         let s = &mut *self.scratch;
@@ -110,7 +130,10 @@ impl Objective for ModelObjective<'_> {
         assert!(pop <= s.population, "population larger than the scratch");
         let n = pop * k;
         let horizon = sequences.len() / (pop * ACTION_DIM).max(1);
-        let (b, r) = (m.members(), s.rows_per_member);
+        // Rows per member for this batch (a smaller population uses a tighter layout).
+        let b = m.members();
+        let r = n.div_ceil(b);
+        debug_assert!(r <= s.rows_per_member);
         let (din, d, dz) = (m.input_dim(), m.output_dim(), m.latent_dims);
         let layout = self.history.layout();
         let (ho, ha) = (layout.obs_history, layout.action_history);
@@ -133,6 +156,8 @@ impl Objective for ModelObjective<'_> {
             s.cost[i] = 0.0;
         }
 
+        s.path.clear();
+        s.path.push([start_buf[0], start_buf[1], start_buf[2]]);
         for t in 0..horizon {
             // Build the batch: particle i → member i % b, row i / b.
             for i in 0..n {
@@ -159,8 +184,12 @@ impl Objective for ModelObjective<'_> {
                     *v = (*v - mean) / std;
                 }
             }
-            m.net
-                .forward_parallel(&s.input, r, &mut s.output, &mut s.parallel);
+            m.net.forward_parallel(
+                &s.input[..b * r * din],
+                r,
+                &mut s.output[..b * r * 2 * d],
+                &mut s.parallel,
+            );
             s.forward_passes += 1;
             // Sample each particle's next observation from its member's Gaussian.
             for i in 0..n {
@@ -193,6 +222,16 @@ impl Objective for ModelObjective<'_> {
                 let goal = self.goals[(t + 1).min(self.goals.len() - 1)];
                 s.cost[i] += self.cost.step(&next, &goal);
             }
+            let mut mean = [0.0f32; OBS_DIM];
+            for i in 0..k {
+                for (m, c) in mean
+                    .iter_mut()
+                    .zip(&s.current[i * OBS_DIM..(i + 1) * OBS_DIM])
+                {
+                    *m += c / k as f32;
+                }
+            }
+            s.path.push(mean);
         }
         for (cand, c) in costs.iter_mut().enumerate() {
             let particles = &s.cost[cand * k..(cand + 1) * k];
