@@ -19,9 +19,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
     let cli = Cli::parse();
-    let result = (|| -> anyhow::Result<ExitCode> {
+    runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let (mission, bus_cfg) = cli.process.load()?;
         let mut cfg: run::ProbeConfig = mission.section("bus_probe")?;
         if let Some(d) = cli.duration_s {
@@ -33,9 +32,5 @@ fn main() -> ExitCode {
         let shutdown = runtime::Shutdown::install()?;
         let bus = runtime::Bus::open(&bus_cfg, "bus_probe")?;
         run::run(&cfg, &bus, &shutdown)
-    })();
-    result.unwrap_or_else(|e| {
-        tracing::error!("{e:#}");
-        ExitCode::FAILURE
     })
 }

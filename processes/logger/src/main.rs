@@ -32,19 +32,11 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
     let cli = Cli::parse();
-    let result = match &cli.command {
+    runtime::process_main(|| match &cli.command {
         Some(Command::Info { file }) => info(file),
         None => start(&cli),
-    };
-    match result {
-        Ok(code) => code,
-        Err(e) => {
-            tracing::error!("{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    })
 }
 
 fn info(file: &std::path::Path) -> anyhow::Result<ExitCode> {

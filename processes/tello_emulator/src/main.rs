@@ -45,14 +45,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(code) => code,
-        Err(e) => {
-            tracing::error!("{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    let cli = Cli::parse();
+    runtime::process_main(|| run(cli))
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {

@@ -89,14 +89,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    let cli = Cli::parse();
+    runtime::process_main(|| run(cli).map(|()| ExitCode::SUCCESS))
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
