@@ -46,8 +46,8 @@ if [ "$build" = 1 ]; then
     (cd "$root" && cargo build --release --workspace --bins --quiet)
 fi
 
-# The mission's [launch] and [bus] keys, read with Python's standard TOML parser; the
-# processes themselves validate everything else.
+# The mission's [launch], [bus] and [logger] keys and the planner's model path, read with
+# Python's standard TOML parser; the processes themselves validate everything else.
 mapfile -t settings < <(python3 - "$config" <<'EOF'
 import sys, tomllib, pathlib
 path = pathlib.Path(sys.argv[1])
@@ -66,13 +66,16 @@ print(bus["prefix"])
 print((path.parent / logger["dir"]).resolve())
 print(launch.get("duration_s", ""))
 print(" ".join(p for p in launch["processes"] if p != "logger"))
+model = cfg.get("mpc_planner", {}).get("model")
+print((path.parent / model).resolve() if isinstance(model, str) else "")
 EOF
 ) || exit 2
-[ "${#settings[@]}" -eq 4 ] || { echo "launch.sh: could not read $config" >&2; exit 2; }
+[ "${#settings[@]}" -eq 5 ] || { echo "launch.sh: could not read $config" >&2; exit 2; }
 base_prefix=${settings[0]}
 logdir=${settings[1]}
 [ -n "$duration" ] || duration=${settings[2]}
 read -r -a processes <<< "${settings[3]}"
+model=${settings[4]}
 
 for p in logger "${processes[@]}"; do
     [ -x "$bindir/$p" ] || { echo "launch.sh: process '$p' is not built in $bindir" >&2; exit 2; }
@@ -80,15 +83,6 @@ done
 
 # A mission that flies a learned model trains it on first run: datasets from the simulator
 # (data/collect-*.mcap, reused if present), then the model, cached where the mission says.
-model=$(python3 - "$config" <<'EOF'
-import sys, tomllib, pathlib
-path = pathlib.Path(sys.argv[1])
-cfg = tomllib.loads(path.read_text())
-m = cfg.get("mpc_planner", {}).get("model")
-if isinstance(m, str):
-    print((path.parent / m).resolve())
-EOF
-)
 if [ -n "$model" ] && [ ! -f "$model" ]; then
     echo "launch.sh: no model at $model: collecting data and training one (once)" >&2
     datadir="$root/data"
