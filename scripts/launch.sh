@@ -2,14 +2,15 @@
 # Starts the process set a mission file names, on a bus prefix of its own, and records the
 # run into one mcap log.
 #
-#   scripts/launch.sh [--config FILE] [--duration S] [--no-build]
+#   scripts/launch.sh [--config FILE] [--duration S] [--lockstep] [--no-build]
 #
 # The logger starts first (so it sees everything), then `[launch] processes` in order. The run
 # ends after `--duration` / `[launch] duration_s`, as soon as any other process exits (the
 # simulator when its flight is done, or a process that failed), or on Ctrl-C / SIGTERM, which
 # are forwarded to every process. The other processes are stopped
 # first, the logger last, so the log holds everything and is finished. Prints `log: PATH`
-# and the log's summary; exits non-zero if any process failed.
+# and the log's summary; exits non-zero if any process failed. `--lockstep` runs every process
+# on the deterministic lockstep clock instead of the mission's `[clock] mode`.
 #
 # Environment: LF_BIN_DIR (binaries to run; default target/release, built here unless
 # --no-build).
@@ -19,14 +20,16 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 config="$root/config/default.toml"
 duration=""
 build=1
+clock_args=()
 
-usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,16p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while [ $# -gt 0 ]; do
     case "$1" in
         --config) config=${2:?--config needs a file}; shift 2 ;;
         --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
         --no-build) build=0; shift ;;
+        --lockstep) clock_args=(--clock lockstep); shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -104,9 +107,9 @@ start() {
     local name=$1; shift
     if [ "$name" = logger ]; then
         # Its own `log:` line would repeat ours.
-        "$bindir/$name" --config "$config" --prefix "$prefix" "$@" >&2 &
+        "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" >&2 &
     else
-        "$bindir/$name" --config "$config" --prefix "$prefix" "$@" &
+        "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" &
     fi
     names+=("$name")
     pids+=($!)

@@ -32,7 +32,7 @@ wire_struct! {
         pub yaw_rate: f32 ["1"],
         /// Tick of the observation the command was planned from.
         pub obs_step: u64 ["tick"],
-        /// Camera frame sequence number of that observation.
+        /// Camera frame sequence number of that observation (`NO_FRAME`: none was fresh).
         pub obs_frame_seq: u64 [""],
         /// Time by which the command must reach the drone (same clock as `stamp_ns`).
         pub deadline_ns: u64 ["ns"],
@@ -42,6 +42,9 @@ wire_struct! {
         pub reserved: [u8; 7] [""],
     }
 }
+
+/// `obs_frame_seq` of a command planned without a fresh observation.
+pub const NO_FRAME: u64 = u64::MAX;
 
 impl VelocityCommand {
     /// The decoded source.

@@ -32,7 +32,7 @@ mod telemetry;
 mod text;
 pub mod topics;
 
-pub use command::{CommandSource, VelocityCommand};
+pub use command::{CommandSource, VelocityCommand, NO_FRAME};
 pub use field::{write_json_schema, write_json_string, FieldDesc, FieldType, Scalar, WireField};
 pub use ground_truth::SimGroundTruth;
 pub use health::{Health, ProcessState};

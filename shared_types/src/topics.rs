@@ -96,8 +96,10 @@ topic_table! {
     PAYLOAD_OBSERVATION: PayloadObservation = ("latent_flight/payload_observation", 30.0, 250, 0);
     /// Drone state from the Tello link (10 Hz).
     DRONE_TELEMETRY: DroneTelemetry = ("latent_flight/drone_telemetry", 10.0, 500, 0);
-    /// Velocity command, one per tick (4 Hz); the deadline is the period plus 20 % jitter.
-    VELOCITY_COMMAND: VelocityCommand = ("latent_flight/velocity_command", 4.0, 300, 0);
+    /// Velocity command, one per tick (4 Hz). A command is sent within the plan budget after
+    /// its tick starts, so gaps vary up to period + budget; the topic deadline is two periods,
+    /// the longest any command holds (each command also carries its own `deadline_ns`).
+    VELOCITY_COMMAND: VelocityCommand = ("latent_flight/velocity_command", 4.0, 500, 0);
     /// Latent posterior, one per tick; a late joiner gets the latest.
     LATENT_ESTIMATE: LatentEstimate = ("latent_flight/latent_estimate", 4.0, 500, 1);
     /// Planner diagnostics, one per tick.

@@ -15,6 +15,9 @@ pub struct ProcessArgs {
     /// own; tests give every test its own).
     #[arg(long)]
     pub prefix: Option<String>,
+    /// Clock mode, replacing `[clock] mode` (launch.sh's `--lockstep`).
+    #[arg(long, value_enum)]
+    pub clock: Option<crate::config::ClockMode>,
 }
 
 impl ProcessArgs {
@@ -64,7 +67,10 @@ impl ProcessArgs {
     /// Loads the mission, installs the SIGINT/SIGTERM handler and opens the node `name`.
     pub fn start(&self, name: &str) -> Result<ProcessContext, StartError> {
         let (mission, bus_cfg) = self.load()?;
-        let clock = mission.clock()?;
+        let mut clock = mission.clock()?;
+        if let Some(mode) = self.clock {
+            clock.mode = mode;
+        }
         let seed = mission.launch()?.seed;
         let shutdown = crate::shutdown::Shutdown::install()?;
         let bus = crate::bus::Bus::open(&bus_cfg, name)?;

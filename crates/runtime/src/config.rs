@@ -73,7 +73,7 @@ pub enum ConfigError {
 }
 
 /// How the processes of a run advance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum ClockMode {
     /// Each process on the wall clock; the planner's 4 Hz loop defines the tick.

@@ -16,6 +16,7 @@
 mod bus;
 mod cli;
 pub mod clock;
+mod command_watchdog;
 pub mod config;
 pub mod error;
 pub mod event_loop;
@@ -28,10 +29,12 @@ mod publisher;
 mod sequence;
 mod shutdown;
 mod subscriber;
+mod tick_clock;
 
 pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
 pub use cli::{process_main, ProcessArgs, ProcessContext, StartError};
 pub use clock::{monotonic_ns, realtime_ns};
+pub use command_watchdog::{CommandWatchdog, Rejected};
 pub use error::{BusError, LoopError, ReceiveError, SendError, ShutdownError};
 pub use event_loop::{EventLoop, Exit, Flow, Input, Wake};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};
@@ -41,3 +44,4 @@ pub use publisher::Publisher;
 pub use sequence::{SequenceCheck, SequenceTracker};
 pub use shutdown::Shutdown;
 pub use subscriber::{Subscriber, SubscriberStats};
+pub use tick_clock::TickClock;

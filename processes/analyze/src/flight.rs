@@ -6,11 +6,12 @@ use std::path::Path;
 
 use anyhow::Context;
 use shared_types::topics::{
-    HEALTH, LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, SIM_GROUND_TRUTH, WAYPOINTS,
+    HEALTH, LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, SIM_GROUND_TRUTH,
+    VELOCITY_COMMAND, WAYPOINTS,
 };
 use shared_types::{
     Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth, TrackState,
-    Waypoints, WireMessage,
+    VelocityCommand, Waypoints, WireMessage,
 };
 
 /// Figures of one flight.
@@ -31,6 +32,8 @@ pub struct FlightSummary {
     pub latent_converged_s: Option<f64>,
     /// Largest missed-deadline count any process reported.
     pub missed_deadlines: u64,
+    /// The missed deadlines each process reported last (those with any).
+    pub missed_by_process: BTreeMap<String, u64>,
     /// Plan time p50 and p99 in ms.
     pub plan_ms: Option<(f64, f64)>,
 }
@@ -49,11 +52,15 @@ impl FlightSummary {
     /// Reads `path` and computes the figures.
     pub fn from_log(path: &Path) -> anyhow::Result<Self> {
         let mut obs: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
+        let mut frames: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
+        // Tick → camera frame the command of that tick was planned from.
+        let mut planned_from: BTreeMap<u64, u64> = BTreeMap::new();
         let mut goals: BTreeMap<u64, Waypoints> = BTreeMap::new();
         let mut latents: Vec<LatentEstimate> = Vec::new();
         let mut truth: Option<SimGroundTruth> = None;
         let mut plan_ms = Vec::new();
         let mut missed = 0u64;
+        let mut missed_by_process = BTreeMap::new();
         let mut error: Option<anyhow::Error> = None;
         flight_log::read_log(path, |m| {
             if error.is_some() {
@@ -63,7 +70,12 @@ impl FlightSummary {
                 match m.topic {
                     t if t == PAYLOAD_OBSERVATION.info.name => {
                         let o: PayloadObservation = decode(m.data, path)?;
+                        frames.insert(o.frame_seq, o);
                         obs.insert(o.header.step, o);
+                    }
+                    t if t == VELOCITY_COMMAND.info.name => {
+                        let c: VelocityCommand = decode(m.data, path)?;
+                        planned_from.insert(c.header.step, c.obs_frame_seq);
                     }
                     t if t == WAYPOINTS.info.name => {
                         let w: Waypoints = decode(m.data, path)?;
@@ -78,6 +90,10 @@ impl FlightSummary {
                     t if t == HEALTH.info.name => {
                         let h: Health = decode(m.data, path)?;
                         missed = missed.max(h.missed_deadlines);
+                        if h.missed_deadlines > 0 {
+                            missed_by_process
+                                .insert(h.process.as_str().to_owned(), h.missed_deadlines);
+                        }
                     }
                     _ => {}
                 }
@@ -92,7 +108,17 @@ impl FlightSummary {
         }
         let mut errors = Vec::new();
         let mut untracked = 0;
-        for (k, o) in &obs {
+        // A tick's observation is the one its command was planned from (in real time the
+        // camera sends several per tick); the tick's own otherwise.
+        let tick_obs: BTreeMap<u64, PayloadObservation> = if planned_from.is_empty() {
+            obs
+        } else {
+            planned_from
+                .iter()
+                .filter_map(|(&k, seq)| frames.get(seq).map(|o| (k, *o)))
+                .collect()
+        };
+        for (k, o) in &tick_obs {
             let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held));
             if !tracked {
                 untracked += 1;
@@ -118,7 +144,7 @@ impl FlightSummary {
         });
         plan_ms.sort_by(f64::total_cmp);
         Ok(Self {
-            ticks: obs.len(),
+            ticks: tick_obs.len(),
             tracking_error_px: (!errors.is_empty())
                 .then(|| errors.iter().sum::<f64>() / errors.len() as f64),
             tracked_on_path: errors.len(),
@@ -126,6 +152,7 @@ impl FlightSummary {
             latent_final,
             latent_converged_s,
             missed_deadlines: missed,
+            missed_by_process,
             plan_ms: (!plan_ms.is_empty())
                 .then(|| (percentile(&plan_ms, 0.5), percentile(&plan_ms, 0.99))),
         })
@@ -165,7 +192,16 @@ impl fmt::Display for FlightSummary {
             }
             None => {}
         }
-        writeln!(f, "missed deadlines: {}", self.missed_deadlines)?;
+        write!(f, "missed deadlines: {}", self.missed_deadlines)?;
+        if !self.missed_by_process.is_empty() {
+            let each: Vec<String> = self
+                .missed_by_process
+                .iter()
+                .map(|(p, n)| format!("{p} {n}"))
+                .collect();
+            write!(f, " ({})", each.join(", "))?;
+        }
+        writeln!(f)?;
         match self.plan_ms {
             Some((p50, p99)) => writeln!(f, "plan time:        p50 {p50:.1} ms, p99 {p99:.1} ms"),
             None => writeln!(f, "plan time:        -"),

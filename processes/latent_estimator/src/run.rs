@@ -3,20 +3,26 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
-use mbrl::model::history::{normalise_obs, transitions, Tick};
+use mbrl::model::history::{normalise_obs, transitions, HistoryLayout, Tick};
 use mbrl::model::latent::{InferenceConfig, LatentPosterior};
 use mbrl::model::model_file::ModelFile;
+use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use runtime::config::{ClockMode, MissionFile};
+use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
-use runtime::{HealthReporter, LoopStats, ProcessContext};
+use runtime::{
+    EventLoop, Flow, HealthReporter, Input, LoopStats, ProcessContext, Publisher, Shutdown,
+    Subscriber, Wake,
+};
 use serde::Deserialize;
 use shared_types::topics::{LATENT_ESTIMATE, PAYLOAD_OBSERVATION, TASK_EVENT, VELOCITY_COMMAND};
-use shared_types::{LatentEstimate, ProcessState, TrackState};
+use shared_types::{
+    LatentEstimate, PayloadObservation, ProcessState, TaskEvent, TrackState, VelocityCommand,
+};
 
 /// The `[latent_estimator]` section.
 #[derive(Debug, Clone, Deserialize)]
@@ -39,6 +45,9 @@ pub struct EstimatorConfig {
     /// KL weight, as in training.
     #[serde(default = "default_beta")]
     pub beta: f32,
+    /// Real time: wall-clock time per tick for inference steps (as many as fit).
+    #[serde(default = "default_budget_ms")]
+    pub budget_ms: u64,
 }
 
 fn default_window() -> usize {
@@ -56,6 +65,9 @@ fn default_lr() -> f32 {
 fn default_beta() -> f32 {
     0.1
 }
+fn default_budget_ms() -> u64 {
+    60
+}
 
 impl EstimatorConfig {
     /// Reads `[latent_estimator]`; `model` is resolved against the mission file.
@@ -72,12 +84,129 @@ impl EstimatorConfig {
     }
 }
 
+/// Observations remembered for pairing with the commands that name them.
+const REMEMBERED_FRAMES: usize = 64;
+
+/// The flight since the last task change, as transitions, and the posterior fitted to it.
+struct Estimator<'a> {
+    cfg: &'a EstimatorConfig,
+    model: &'a ProbabilisticEnsemble,
+    layout: HistoryLayout,
+    q: LatentPosterior,
+    rng: ChaCha8Rng,
+    /// (observation, action) per tick, oldest first, consecutive ticks only.
+    ticks: Vec<Tick>,
+    /// The tick of the newest entry of `ticks`.
+    last_step: Option<u64>,
+    /// Recent observations by camera frame (normalised; `None`: untracked).
+    frames: BTreeMap<u64, Option<[f32; 3]>>,
+    epoch: u32,
+}
+
+impl Estimator<'_> {
+    fn on_event(&mut self, e: &TaskEvent) {
+        if e.kind().is_some_and(|kind| kind.flushes_adaptation()) {
+            self.q.reset();
+            self.ticks.clear();
+            self.last_step = None;
+            self.frames.clear();
+            self.epoch = self.epoch.wrapping_add(1);
+        }
+    }
+
+    fn on_observation(&mut self, o: &PayloadObservation) {
+        let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held));
+        self.frames.insert(
+            o.frame_seq,
+            tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
+        );
+        while self.frames.len() > REMEMBERED_FRAMES {
+            self.frames.pop_first();
+        }
+    }
+
+    /// Command k answers the observation it names: together they are tick k.
+    fn on_command(&mut self, c: &VelocityCommand) {
+        if self.last_step.is_some_and(|s| c.header.step <= s) {
+            return; // a duplicate or an old tick
+        }
+        if self.last_step.is_some_and(|s| c.header.step != s + 1) {
+            // Skipped ticks (a planner restart, an overrun): the spacing is broken, and
+            // with it the history. Start over from here.
+            self.ticks.clear();
+        }
+        let obs = self.frames.get(&c.obs_frame_seq).copied().flatten();
+        self.ticks.push(Tick {
+            obs,
+            action: [c.vx, c.vy, c.vz],
+        });
+        self.last_step = Some(c.header.step);
+        let keep = self.cfg.window + self.layout.obs_history.max(self.layout.action_history) + 1;
+        if self.ticks.len() > keep {
+            self.ticks.drain(..self.ticks.len() - keep);
+        }
+    }
+
+    /// Fits the posterior to the window (closed by `now`, the observation after the last
+    /// command, when known) and returns the estimate for tick `step`. Nothing is fitted
+    /// while the payload is untracked: a blind tick adds no evidence, so z holds.
+    fn estimate(
+        &mut self,
+        step: u64,
+        stamp_ns: u64,
+        now: Option<Option<[f32; 3]>>,
+        max_steps: u64,
+        budget: Duration,
+    ) -> LatentEstimate {
+        let mut with_now = self.ticks.clone();
+        if let Some(o) = now {
+            with_now.push(Tick {
+                obs: o,
+                action: [0.0; 3],
+            });
+        }
+        let seen = with_now.last().is_some_and(|t| t.obs.is_some());
+        let mut window = transitions(self.layout, &[(with_now, 0)]);
+        // Ticks before the window are kept only as history: drop their rows, whose own
+        // history would be padded (the episode-start fill) rather than what was flown.
+        let excess = window.rows().saturating_sub(self.cfg.window);
+        if excess > 0 {
+            window.inputs.drain(..excess * window.input_dim);
+            window.targets.drain(..excess * window.target_dim);
+            window.tasks.drain(..excess);
+        }
+        let steps = if seen && window.rows() > 0 {
+            self.q
+                .run(self.model, &window, &mut self.rng, max_steps, budget)
+        } else {
+            0
+        };
+        let mut est = LatentEstimate {
+            window_len: window.rows() as u32,
+            inference_steps: steps as u32,
+            task_epoch: self.epoch,
+            dims: self.q.q.dims() as u8,
+            ..Default::default()
+        };
+        for i in 0..self.q.q.dims().min(4) {
+            est.mean[i] = self.q.q.mean[i];
+            est.sigma[i] = self.q.q.sigma(i);
+        }
+        est.header.step = step;
+        est.header.stamp_ns = stamp_ns;
+        est
+    }
+}
+
+struct Inputs {
+    observations: Subscriber<PayloadObservation>,
+    commands: Subscriber<VelocityCommand>,
+    events: Subscriber<TaskEvent>,
+}
+
 /// Runs until shutdown.
 pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
-    if clock.mode != ClockMode::Lockstep {
-        bail!("latent_estimator runs in lockstep only so far ([clock] mode = \"lockstep\"); real time is the next part of issue 6");
-    }
     let file = ModelFile::load(&cfg.model)
         .with_context(|| format!("loading the model {}", cfg.model.display()))?;
     let model = file.model;
@@ -87,12 +216,13 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
             cfg.model.display()
         );
     }
-    let layout = file.history;
     // Subscribers first, then the publisher: a planner that sees the publisher knows the
     // estimator already listens to tick 0.
-    let observations = bus.subscriber(PAYLOAD_OBSERVATION, 16)?;
-    let commands = bus.subscriber(VELOCITY_COMMAND, 16)?;
-    let events = bus.subscriber(TASK_EVENT, 16)?;
+    let inputs = Inputs {
+        observations: bus.subscriber(PAYLOAD_OBSERVATION, 64)?,
+        commands: bus.subscriber(VELOCITY_COMMAND, 16)?,
+        events: bus.subscriber(TASK_EVENT, 16)?,
+    };
     let mut publisher = bus.publisher(LATENT_ESTIMATE)?;
     let mut health = HealthReporter::new(bus, "latent_estimator")?;
     let mut stats = LoopStats::default();
@@ -103,17 +233,55 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
         lr: cfg.lr,
         beta: cfg.beta,
     };
-    let mut q = LatentPosterior::new(&model, model.latent_dims, inference);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x4c41_5445_4e54);
-    let mut ticks: Vec<Tick> = Vec::new();
-    let mut pending_obs: BTreeMap<u64, Option<[f32; 3]>> = BTreeMap::new();
-    let mut epoch = 0u32;
+    let mut est = Estimator {
+        cfg,
+        model: &model,
+        layout: file.history,
+        q: LatentPosterior::new(&model, model.latent_dims, inference),
+        rng: ChaCha8Rng::seed_from_u64(seed ^ 0x4c41_5445_4e54),
+        ticks: Vec::new(),
+        last_step: None,
+        frames: BTreeMap::new(),
+        epoch: 0,
+    };
+    let k = match clock.mode {
+        ClockMode::Lockstep => lockstep(
+            &mut est,
+            &inputs,
+            clock,
+            shutdown,
+            &mut publisher,
+            &mut stats,
+            &mut health,
+        )?,
+        ClockMode::Realtime => realtime(
+            &mut est,
+            &inputs,
+            shutdown,
+            &mut publisher,
+            &mut stats,
+            &mut health,
+        )?,
+    };
+    let _ = health.report(&mut stats, ProcessState::Stopping, k);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Lockstep: observation k closes the transition of command k−1; a fixed number of steps.
+fn lockstep(
+    est: &mut Estimator,
+    inputs: &Inputs,
+    clock: &ClockConfig,
+    shutdown: &Shutdown,
+    publisher: &mut Publisher<LatentEstimate>,
+    stats: &mut LoopStats,
+    health: &mut HealthReporter,
+) -> anyhow::Result<u64> {
     let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
     let mut stale = 0;
     let mut k = 0u64;
     while !shutdown.requested() {
-        let started = std::time::Instant::now();
-        let obs = match await_step(&observations, k, timeout, shutdown, &mut stale)? {
+        let obs = match await_step(&inputs.observations, k, timeout, shutdown, &mut stale)? {
             Awaited::Arrived(o) => o,
             Awaited::TimedOut => {
                 stats.missed_deadlines += 1;
@@ -121,75 +289,82 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
             }
             Awaited::Shutdown => break,
         };
+        let started = Instant::now();
         k = obs.header.step;
-        events.drain(|e| {
-            if e.kind().is_some_and(|kind| kind.flushes_adaptation()) {
-                q.reset();
-                ticks.clear();
-                pending_obs.clear();
-                epoch = epoch.wrapping_add(1);
-            }
-        })?;
-        let tracked = matches!(obs.track(), Some(TrackState::Stable | TrackState::Held));
-        pending_obs.insert(
+        inputs.events.drain(|e| est.on_event(&e))?;
+        // Command k−1 arrived before observation k (sim_world waits for it).
+        inputs.commands.drain(|c| est.on_command(&c))?;
+        est.on_observation(&obs);
+        let now = est.frames.get(&obs.frame_seq).copied();
+        let e = est.estimate(
             k,
-            tracked.then(|| normalise_obs(obs.u_px, obs.v_px, obs.area_px)),
+            obs.header.stamp_ns,
+            now,
+            est.cfg.steps_per_tick,
+            Duration::MAX,
         );
-        // Commands answer the observation of their tick: pair each with it.
-        commands.drain(|c| {
-            if let Some(o) = pending_obs.remove(&c.header.step) {
-                ticks.push(Tick {
-                    obs: o,
-                    action: [c.vx, c.vy, c.vz],
-                });
-            }
-        })?;
-        // The current observation closes the last transition (its action is not known yet).
-        let mut with_now = ticks.clone();
-        if let Some(&o) = pending_obs.get(&k) {
-            with_now.push(Tick {
-                obs: o,
-                action: [0.0; 3],
-            });
-        }
-        let keep = cfg.window + layout.obs_history.max(layout.action_history) + 1;
-        if ticks.len() > keep {
-            ticks.drain(..ticks.len() - keep);
-        }
-        pending_obs.retain(|&s, _| s + 8 > k);
-        let mut window = transitions(layout, &[(with_now, 0)]);
-        // Ticks before the window are kept only as history: drop their rows, whose own
-        // history would be padded (the episode-start fill) rather than what was flown.
-        let excess = window.rows().saturating_sub(cfg.window);
-        if excess > 0 {
-            window.inputs.drain(..excess * window.input_dim);
-            window.targets.drain(..excess * window.target_dim);
-            window.tasks.drain(..excess);
-        }
-        let steps = if window.rows() > 0 {
-            q.run(&model, &window, &mut rng, cfg.steps_per_tick, Duration::MAX)
-        } else {
-            0
-        };
-        let mut est = LatentEstimate {
-            window_len: window.rows() as u32,
-            inference_steps: steps as u32,
-            task_epoch: epoch,
-            dims: q.q.dims() as u8,
-            ..Default::default()
-        };
-        for i in 0..q.q.dims().min(4) {
-            est.mean[i] = q.q.mean[i];
-            est.sigma[i] = q.q.sigma(i);
-        }
-        est.header.step = k;
-        est.header.stamp_ns = obs.header.stamp_ns;
-        publisher.send(est)?;
+        publisher.send(e)?;
         stats.record(started.elapsed());
-        stats.dropped_messages = observations.stats().lost + commands.stats().lost;
-        health.maybe_report(&mut stats, ProcessState::Running, k)?;
+        stats.dropped_messages = inputs.observations.stats().lost + inputs.commands.stats().lost;
+        health.maybe_report(stats, ProcessState::Running, k)?;
         k += 1;
     }
-    let _ = health.report(&mut stats, ProcessState::Stopping, k);
-    Ok(ExitCode::SUCCESS)
+    Ok(k)
+}
+
+/// Real time: each command closes a tick (it names the observation it was planned from);
+/// the estimate follows it with as many steps as fit the budget.
+fn realtime(
+    est: &mut Estimator,
+    inputs: &Inputs,
+    shutdown: &Shutdown,
+    publisher: &mut Publisher<LatentEstimate>,
+    stats: &mut LoopStats,
+    health: &mut HealthReporter,
+) -> anyhow::Result<u64> {
+    let budget = Duration::from_millis(est.cfg.budget_ms);
+    let mut k = 0;
+    let mut failure = None;
+    EventLoop::new()
+        .input(Input::of(&inputs.commands))
+        .input(Input::of(&inputs.observations).deadline(None))
+        .run(shutdown, stats, |wake, stats| {
+            let mut body = || -> anyhow::Result<()> {
+                inputs.events.drain(|e| est.on_event(&e))?;
+                // Observations first: the command about to be read may name the newest.
+                inputs.observations.drain(|o| est.on_observation(&o))?;
+                if wake != Wake::Data(0) {
+                    return Ok(());
+                }
+                let mut newest = None;
+                inputs.commands.drain(|c| {
+                    est.on_command(&c);
+                    newest = Some(c);
+                })?;
+                let Some(c) = newest else { return Ok(()) };
+                k = c.header.step;
+                let e = est.estimate(k, c.header.stamp_ns, None, u64::MAX, budget);
+                publisher.send(e)?;
+                stats.dropped_messages =
+                    inputs.observations.stats().lost + inputs.commands.stats().lost;
+                let state = if stats.missed_deadlines > 0 {
+                    ProcessState::Degraded
+                } else {
+                    ProcessState::Running
+                };
+                health.maybe_report(stats, state, k)?;
+                Ok(())
+            };
+            match body() {
+                Ok(()) => Flow::Continue,
+                Err(e) => {
+                    failure = Some(e);
+                    Flow::Stop
+                }
+            }
+        })?;
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(k),
+    }
 }

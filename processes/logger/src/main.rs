@@ -59,7 +59,8 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
             bus_cfg.prefix.trim_end_matches('_')
         )),
     };
-    let code = run::run(&cfg, &mission, &bus, &shutdown, &output)?;
+    let clock_mode = cli.process.clock.unwrap_or(mission.clock()?.mode);
+    let code = run::run(&cfg, &mission, &bus, &shutdown, &output, clock_mode)?;
     drop(bus);
     // The logger is the last process of a run to stop: leave no iceoryx2 file behind.
     match runtime::close_domain(&bus_cfg) {

@@ -63,13 +63,23 @@ fn git_describe(dir: &Path) -> String {
         .unwrap_or_else(|| "unknown".to_owned())
 }
 
-fn run_metadata(mission: &MissionFile, bus: &Bus) -> anyhow::Result<RunMetadata> {
+fn run_metadata(
+    mission: &MissionFile,
+    bus: &Bus,
+    clock_mode: runtime::config::ClockMode,
+) -> anyhow::Result<RunMetadata> {
     let launch = mission.launch()?;
     let mut meta = RunMetadata::new();
     meta.insert("config_path".into(), mission.path().display().to_string());
     meta.insert("config".into(), mission.text().to_owned());
     meta.insert("seed".into(), launch.seed.to_string());
     meta.insert("prefix".into(), bus.prefix());
+    // The mode actually flown (`--clock` may override the file's `[clock] mode`).
+    let mode = match clock_mode {
+        runtime::config::ClockMode::Lockstep => "lockstep",
+        runtime::config::ClockMode::Realtime => "realtime",
+    };
+    meta.insert("clock_mode".into(), mode.to_owned());
     let dir = mission.path().parent().unwrap_or(Path::new("."));
     meta.insert("git_describe".into(), git_describe(dir));
     meta.insert(
@@ -92,13 +102,14 @@ pub fn run(
     bus: &Bus,
     shutdown: &Shutdown,
     output: &Path,
+    clock_mode: runtime::config::ClockMode,
 ) -> anyhow::Result<ExitCode> {
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating log directory {}", dir.display()))?;
     }
     let mut log = LogWriter::create(output, cfg.compression_level)?;
-    log.write_metadata(RUN_METADATA, &run_metadata(mission, bus)?)?;
+    log.write_metadata(RUN_METADATA, &run_metadata(mission, bus, clock_mode)?)?;
     let mut builder = SinkBuilder {
         bus,
         log: &mut log,

@@ -15,16 +15,18 @@ use mbrl::planning::controllers::{
 use mbrl::planning::cost::TrackingCost;
 use mbrl::planning::paths::{circle, figure8, hover, sine, square, Path, Point, DEFAULT_AREA};
 use mbrl::planning::waypoints::WaypointFollower;
-use runtime::config::{ClockMode, MissionFile};
+use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
-use runtime::{HealthReporter, LoopStats, ProcessContext};
+use runtime::{
+    HealthReporter, LoopStats, ProcessContext, Publisher, Shutdown, Subscriber, TickClock,
+};
 use serde::Deserialize;
 use shared_types::topics::{
     LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, VELOCITY_COMMAND, WAYPOINTS,
 };
 use shared_types::{
-    CommandSource, PlanDiagnostics, ProcessState, TrackState, VelocityCommand, Waypoints,
-    CONTROL_PERIOD_NS, MAX_HORIZON,
+    CommandSource, LatentEstimate, PayloadObservation, PlanDiagnostics, ProcessState, TrackState,
+    VelocityCommand, Waypoints, CONTROL_PERIOD_NS, MAX_HORIZON, NO_FRAME,
 };
 
 /// The `[mpc_planner]` section.
@@ -204,96 +206,101 @@ fn controller(
     Ok(Box::new(mpc))
 }
 
-/// Runs until shutdown.
-pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
-    let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
-    if clock.mode != ClockMode::Lockstep {
-        bail!("mpc_planner runs in lockstep only so far ([clock] mode = \"lockstep\"); real time is the next part of issue 6");
-    }
-    let kind = ControllerKind::from_name(&cfg.controller).context("mpc_planner.controller")?;
-    // Lockstep plans run every iteration: a wall-clock budget would make runs irreproducible.
-    let budget = (clock.mode == ClockMode::Realtime).then(|| Duration::from_millis(cfg.budget_ms));
-    let mut ctl = controller(cfg, kind, seed, budget)?;
-    let observations = bus.subscriber(PAYLOAD_OBSERVATION, 16)?;
-    let latents = bus.subscriber(LATENT_ESTIMATE, 16)?;
-    let uses_latent = kind == ControllerKind::Latent;
-    if uses_latent && !latents.wait_for_publishers(1, Duration::from_secs(20), shutdown) {
-        bail!(
-            "the latent controller needs a latent_estimator on {} (none within 20 s)",
-            LATENT_ESTIMATE.info.name
-        );
-    }
-    // The command publisher last: sim_world starts tick 0 once it sees it.
-    let mut diagnostics = bus.publisher(PLAN_DIAGNOSTICS)?;
-    let mut waypoints = bus.publisher(WAYPOINTS)?;
-    let mut commands = bus.publisher(VELOCITY_COMMAND)?;
-    let mut health = HealthReporter::new(bus, "mpc_planner")?;
-    let mut stats = LoopStats::default();
-    health.report(&mut stats, ProcessState::Running, 0)?;
+/// The planner's outputs.
+struct Ports {
+    commands: Publisher<VelocityCommand>,
+    diagnostics: Publisher<PlanDiagnostics>,
+    waypoints: Publisher<Waypoints>,
+}
 
-    let mut follower: Option<WaypointFollower> = None;
-    let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
-    let horizon = cfg.horizon;
-    let mut goals = vec![[0.0f32; 3]; horizon + 1];
-    let mut stale = 0;
-    let mut k = 0u64;
-    while !shutdown.requested() {
-        let obs = match await_step(&observations, k, timeout, shutdown, &mut stale)? {
-            Awaited::Arrived(o) => o,
-            Awaited::TimedOut => continue,
-            Awaited::Shutdown => break,
-        };
-        k = obs.header.step;
+/// What one tick works on: the controller, the path and where along it the payload is.
+struct Planner<'a> {
+    cfg: &'a PlannerConfig,
+    ctl: Box<dyn Controller>,
+    follower: Option<WaypointFollower>,
+    goals: Vec<Point>,
+    ports: Ports,
+}
+
+impl Planner<'_> {
+    fn set_latent(&mut self, e: &LatentEstimate) {
+        let d = usize::from(e.dims).min(4);
+        self.ctl.set_latent(&Gaussian {
+            mean: e.mean[..d].to_vec(),
+            log_sigma: e.sigma[..d].iter().map(|s| s.max(1e-6).ln()).collect(),
+        });
+    }
+
+    /// Plans tick `k` from `obs` (`None`: no usable observation) and publishes the command,
+    /// the waypoints and the diagnostics. `deadline_ns`: when the command stops being valid.
+    fn tick(
+        &mut self,
+        k: u64,
+        obs: Option<&PayloadObservation>,
+        stamp_ns: u64,
+        deadline_ns: u64,
+    ) -> anyhow::Result<()> {
         let started = Instant::now();
-        if uses_latent {
-            match await_step(&latents, k, timeout, shutdown, &mut stale)? {
-                Awaited::Arrived(e) => {
-                    let d = usize::from(e.dims).min(4);
-                    ctl.set_latent(&Gaussian {
-                        mean: e.mean[..d].to_vec(),
-                        log_sigma: e.sigma[..d].iter().map(|s| s.max(1e-6).ln()).collect(),
-                    });
-                }
-                Awaited::TimedOut => stats.missed_deadlines += 1,
-                Awaited::Shutdown => break,
-            }
-        }
-        let tracked = matches!(obs.track(), Some(TrackState::Stable | TrackState::Held));
-        let o: Option<Point> = tracked.then(|| normalise_obs(obs.u_px, obs.v_px, obs.area_px));
+        let tracked =
+            obs.is_some_and(|o| matches!(o.track(), Some(TrackState::Stable | TrackState::Held)));
+        let o: Option<Point> = obs
+            .filter(|_| tracked)
+            .map(|obs| normalise_obs(obs.u_px, obs.v_px, obs.area_px));
+        // Which observation the command answers (the estimator pairs them by frame).
+        let seen = obs.map_or((k, NO_FRAME), |o| (o.header.step, o.frame_seq));
         // The path's area is the payload's own at the start (depth is held).
-        let f = match (&mut follower, o) {
+        let f = match (&mut self.follower, o) {
             (Some(f), _) => f,
-            (None, Some(o)) => follower.insert(WaypointFollower::new(
-                path_named(&cfg.path, o[2]).context("path")?,
-                cfg.start_tolerance,
+            (None, Some(o)) => self.follower.insert(WaypointFollower::new(
+                path_named(&self.cfg.path, o[2]).context("path")?,
+                self.cfg.start_tolerance,
             )),
             (None, None) => {
-                send_command(&mut commands, k, &obs, [0.0; 3], CommandSource::Failsafe)?;
-                k += 1;
-                continue;
+                let c = command(
+                    k,
+                    seen,
+                    stamp_ns,
+                    deadline_ns,
+                    [0.0; 3],
+                    CommandSource::Failsafe,
+                );
+                self.ports.commands.send(c)?;
+                return Ok(());
             }
         };
         f.tick(o);
-        f.goals(&mut goals);
-        let a = ctl.act(o, &goals);
+        f.goals(&mut self.goals);
+        let a = self.ctl.act(o, &self.goals);
         let plan_ms = started.elapsed().as_secs_f64() * 1e3;
-        send_command(&mut commands, k, &obs, a, CommandSource::Planner)?;
+        // Blind ticks hover: say so, so the log and the link can tell them from a plan.
+        let source = if o.is_some() {
+            CommandSource::Planner
+        } else {
+            CommandSource::Failsafe
+        };
+        let c = command(k, seen, stamp_ns, deadline_ns, a, source);
+        self.ports.commands.send(c)?;
         let mut wp = Waypoints {
             index: f.index() as u32,
             path_points: f.path().points.len() as u32,
-            count: goals.len() as u8,
+            count: self.goals.len() as u8,
             started: u8::from(f.started()),
             ..Default::default()
         };
-        for (i, g) in goals.iter().enumerate().take(shared_types::MAX_PATH_POINTS) {
+        for (i, g) in self
+            .goals
+            .iter()
+            .enumerate()
+            .take(shared_types::MAX_PATH_POINTS)
+        {
             wp.u_px[i] = g[0] * 640.0;
             wp.v_px[i] = g[1] * 480.0;
             wp.area_px[i] = g[2] * 640.0 * 480.0;
         }
         wp.header.step = k;
-        wp.header.stamp_ns = obs.header.stamp_ns;
-        waypoints.send(wp)?;
-        let plan = ctl.last_plan();
+        wp.header.stamp_ns = stamp_ns;
+        self.ports.waypoints.send(wp)?;
+        let plan = self.ctl.last_plan();
         let mut d = PlanDiagnostics {
             predicted_cost: plan.map_or(0.0, |p| p.cost),
             plan_time_ms: plan_ms as f32,
@@ -301,7 +308,7 @@ pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode
             budget_exhausted: u8::from(plan.is_some_and(|p| p.budget_exhausted)),
             ..Default::default()
         };
-        let path = ctl.predicted_path();
+        let path = self.ctl.predicted_path();
         d.path_len = path.len().min(shared_types::MAX_PATH_POINTS) as u8;
         for (i, p) in path.iter().take(shared_types::MAX_PATH_POINTS).enumerate() {
             d.path_u_px[i] = p[0] * 640.0;
@@ -309,35 +316,193 @@ pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode
             d.path_area_px[i] = p[2] * 640.0 * 480.0;
         }
         d.header.step = k;
-        d.header.stamp_ns = obs.header.stamp_ns;
-        diagnostics.send(d)?;
-        stats.record(started.elapsed());
-        health.maybe_report(&mut stats, ProcessState::Running, k)?;
-        k += 1;
+        d.header.stamp_ns = stamp_ns;
+        self.ports.diagnostics.send(d)?;
+        Ok(())
     }
+}
+
+/// Runs until shutdown.
+pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
+    let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
+    let kind = ControllerKind::from_name(&cfg.controller).context("mpc_planner.controller")?;
+    // Lockstep plans run every iteration: a wall-clock budget would make runs irreproducible.
+    let budget = (clock.mode == ClockMode::Realtime).then(|| Duration::from_millis(cfg.budget_ms));
+    let ctl = controller(cfg, kind, seed, budget)?;
+    let observations = bus.subscriber(PAYLOAD_OBSERVATION, 16)?;
+    let latents = bus.subscriber(LATENT_ESTIMATE, 16)?;
+    let uses_latent = kind == ControllerKind::Latent;
+    if uses_latent
+        && clock.mode == ClockMode::Lockstep
+        && !latents.wait_for_publishers(1, Duration::from_secs(20), shutdown)
+    {
+        bail!(
+            "the latent controller needs a latent_estimator on {} (none within 20 s)",
+            LATENT_ESTIMATE.info.name
+        );
+    }
+    // The command publisher last: sim_world starts tick 0 once it sees it.
+    let ports = Ports {
+        diagnostics: bus.publisher(PLAN_DIAGNOSTICS)?,
+        waypoints: bus.publisher(WAYPOINTS)?,
+        commands: bus.publisher(VELOCITY_COMMAND)?,
+    };
+    let mut health = HealthReporter::new(bus, "mpc_planner")?;
+    let mut stats = LoopStats::default();
+    health.report(&mut stats, ProcessState::Running, 0)?;
+    let mut planner = Planner {
+        cfg,
+        ctl,
+        follower: None,
+        goals: vec![[0.0f32; 3]; cfg.horizon + 1],
+        ports,
+    };
+    let inputs = Inputs {
+        observations: &observations,
+        latents: uses_latent.then_some(&latents),
+    };
+    let k = match clock.mode {
+        ClockMode::Lockstep => lockstep(
+            &mut planner,
+            &inputs,
+            clock,
+            shutdown,
+            &mut stats,
+            &mut health,
+        )?,
+        ClockMode::Realtime => realtime(
+            &mut planner,
+            &inputs,
+            clock,
+            shutdown,
+            &mut stats,
+            &mut health,
+        )?,
+    };
     let _ = health.report(&mut stats, ProcessState::Stopping, k);
     Ok(ExitCode::SUCCESS)
 }
 
-fn send_command(
-    commands: &mut runtime::Publisher<VelocityCommand>,
+struct Inputs<'a> {
+    observations: &'a Subscriber<PayloadObservation>,
+    /// Only for the latent controller.
+    latents: Option<&'a Subscriber<LatentEstimate>>,
+}
+
+/// Lockstep: wait for observation k (and latent k), answer it.
+fn lockstep(
+    planner: &mut Planner,
+    inputs: &Inputs,
+    clock: &ClockConfig,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+    health: &mut HealthReporter,
+) -> anyhow::Result<u64> {
+    let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
+    let mut stale = 0;
+    let mut k = 0u64;
+    while !shutdown.requested() {
+        let obs = match await_step(inputs.observations, k, timeout, shutdown, &mut stale)? {
+            Awaited::Arrived(o) => o,
+            Awaited::TimedOut => continue,
+            Awaited::Shutdown => break,
+        };
+        k = obs.header.step;
+        let started = Instant::now();
+        if let Some(latents) = inputs.latents {
+            match await_step(latents, k, timeout, shutdown, &mut stale)? {
+                Awaited::Arrived(e) => planner.set_latent(&e),
+                Awaited::TimedOut => stats.missed_deadlines += 1,
+                Awaited::Shutdown => break,
+            }
+        }
+        let stamp = obs.header.stamp_ns;
+        planner.tick(k, Some(&obs), stamp, stamp + CONTROL_PERIOD_NS)?;
+        stats.record(started.elapsed());
+        health.maybe_report(stats, ProcessState::Running, k)?;
+        k += 1;
+    }
+    Ok(k)
+}
+
+/// Real time: the planner's own 4 Hz loop defines the tick (DESIGN.md §2). At the start of
+/// each tick of the monotonic grid it plans from the newest observation, within the budget.
+fn realtime(
+    planner: &mut Planner,
+    inputs: &Inputs,
+    clock: &ClockConfig,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+    health: &mut HealthReporter,
+) -> anyhow::Result<u64> {
+    let mut ticks = TickClock::new(clock.period_s);
+    let period_ns = ticks.period_ns();
+    let budget_ns = planner.cfg.budget_ms * 1_000_000;
+    if budget_ns == 0 || budget_ns >= period_ns {
+        bail!(
+            "mpc_planner.budget_ms = {}: must be > 0 and shorter than the control period ({} ms)",
+            planner.cfg.budget_ms,
+            period_ns / 1_000_000
+        );
+    }
+    // An observation older than this is no picture of now: plan blind (hover).
+    let max_age_ns = period_ns * 2;
+    let mut newest: Option<PayloadObservation> = None;
+    let mut k = 0;
+    while let Some(tick) = ticks.wait_next(shutdown) {
+        k = tick;
+        let started = Instant::now();
+        let start_ns = ticks.start_ns(k);
+        if let Some(o) = inputs.observations.latest()? {
+            newest = Some(o);
+        }
+        if let Some(latents) = inputs.latents {
+            if let Some(e) = latents.latest()? {
+                planner.set_latent(&e);
+            }
+        }
+        let fresh = newest.filter(|o| start_ns.saturating_sub(o.header.stamp_ns) <= max_age_ns);
+        // The command holds until the next one is due at the latest (next tick start plus
+        // the plan budget), plus a fifth of a period for delivery and scheduling jitter.
+        let deadline_ns = start_ns + period_ns + budget_ns + period_ns / 5;
+        planner.tick(k, fresh.as_ref(), start_ns, deadline_ns)?;
+        let elapsed = started.elapsed();
+        if elapsed.as_nanos() as u64 > period_ns {
+            stats.missed_deadlines += 1;
+        }
+        stats.record(elapsed);
+        stats.missed_deadlines += std::mem::take(&mut ticks.skipped);
+        stats.dropped_messages = inputs.observations.stats().lost;
+        let state = if stats.missed_deadlines > 0 {
+            ProcessState::Degraded
+        } else {
+            ProcessState::Running
+        };
+        health.maybe_report(stats, state, k)?;
+    }
+    Ok(k)
+}
+
+/// Command `k`, planned from the observation `(step, frame_seq)`.
+fn command(
     k: u64,
-    obs: &shared_types::PayloadObservation,
+    (obs_step, obs_frame_seq): (u64, u64),
+    stamp_ns: u64,
+    deadline_ns: u64,
     a: [f32; 3],
     source: CommandSource,
-) -> anyhow::Result<()> {
+) -> VelocityCommand {
     let mut c = VelocityCommand {
         vx: a[0],
         vy: a[1],
         vz: a[2],
-        obs_step: k,
-        obs_frame_seq: obs.frame_seq,
-        deadline_ns: obs.header.stamp_ns + CONTROL_PERIOD_NS,
+        obs_step,
+        obs_frame_seq,
+        deadline_ns,
         source: source.to_wire(),
         ..Default::default()
     };
     c.header.step = k;
-    c.header.stamp_ns = obs.header.stamp_ns;
-    commands.send(c)?;
-    Ok(())
+    c.header.stamp_ns = stamp_ns;
+    c
 }

@@ -39,7 +39,10 @@ fn main() -> ExitCode {
         if let Some(d) = cli.duration_s {
             cfg.duration_s = d;
         }
-        let clock = mission.clock()?;
+        let mut clock = mission.clock()?;
+        if let Some(mode) = cli.process.clock {
+            clock.mode = mode;
+        }
         let seed = mission.launch()?.seed;
         if let Some(Command::Collect(args)) = &cli.command {
             let seed = args.output.seed.unwrap_or(seed);

@@ -9,7 +9,8 @@ use nalgebra::Vector3;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
 use runtime::{
-    EventLoop, Flow, HealthReporter, Input, LoopStats, Publisher, Shutdown, Subscriber, Wake,
+    CommandWatchdog, EventLoop, Flow, HealthReporter, Input, LoopStats, Publisher, Shutdown,
+    Subscriber, Wake,
 };
 use serde::Deserialize;
 use shared_types::topics::{
@@ -187,13 +188,15 @@ fn realtime(
     stats: &mut LoopStats,
     shutdown: &Shutdown,
 ) -> anyhow::Result<Summary> {
+    // The camera and the drone run whether or not a planner is there yet (the drone hovers
+    // until the first command); only a command stream that stops counts as missed.
     let start_ns = runtime::monotonic_ns();
     // Sim time at the start of the run: stamps are the wall clock, sim time follows it.
     let sim_origin_ns = world.time_ns();
     let end_ns = sim_origin_ns + (cfg.duration_s * 1e9) as u64;
     let period_ns = (clock.period_s * 1e9) as u64;
     let frame_period = Duration::from_secs_f64(1.0 / world.params().camera.fps);
-    let mut command = Vector3::zeros();
+    let mut watchdog = CommandWatchdog::new(period_ns);
     let mut summary = Summary::default();
     let mut next_telemetry_ns = sim_origin_ns;
     let mut next_truth_ns = sim_origin_ns;
@@ -201,28 +204,32 @@ fn realtime(
     let wall_to_sim = |wall_ns: u64| sim_origin_ns + wall_ns.saturating_sub(start_ns);
 
     EventLoop::new()
-        .input(Input::of(&ports.command))
+        .input(Input::of(&ports.command).deadline(None))
         .interval(frame_period)
         .run(shutdown, stats, |wake, stats| {
             let result = (|| -> anyhow::Result<Flow> {
                 match wake {
                     Wake::Data(_) => {
-                        if let Some(c) = ports.command.latest()? {
-                            command = command_vector(&c);
-                        }
+                        let now = runtime::monotonic_ns();
+                        ports.command.drain(|c| {
+                            let _ = watchdog.offer(&c, now);
+                        })?;
                     }
-                    Wake::MissedDeadline(_) => {
-                        // Silence from the planner: hover until commands come back.
-                        command = Vector3::zeros();
-                        summary.missed += 1;
-                    }
+                    Wake::MissedDeadline(_) => {}
                     Wake::Tick => {}
                 }
+                // Past the command's deadline the drone hovers, as the Tello link makes it.
+                let now = runtime::monotonic_ns();
+                let command = watchdog.current(now).map_or(Vector3::zeros(), |v| {
+                    Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+                });
                 // Bring the world up to the wall clock, publishing camera frames as taken.
-                let now_sim = wall_to_sim(runtime::monotonic_ns()).min(end_ns);
+                let now_sim = wall_to_sim(now).min(end_ns);
                 let behind_s = now_sim.saturating_sub(world.time_ns()) as f64 * 1e-9;
-                let step = |t_ns: u64| t_ns.saturating_sub(sim_origin_ns) / period_ns;
+                // Stamps on the monotonic clock, ticks on its grid (runtime::TickClock), as
+                // the planner numbers them.
                 let stamp = |t_ns: u64| start_ns + t_ns.saturating_sub(sim_origin_ns);
+                let step = |t_ns: u64| stamp(t_ns) / period_ns;
                 let mut send_error = None;
                 let observation = &mut ports.observation;
                 world.advance(command, behind_s, |frame| {
@@ -252,6 +259,9 @@ fn realtime(
                     summary.ticks += 1;
                 }
                 stats.dropped_messages = ports.command.stats().lost;
+                summary.missed = watchdog.expiries;
+                summary.stale = watchdog.rejected();
+                stats.missed_deadlines = watchdog.expiries;
                 let state = if summary.missed > 0 {
                     ProcessState::Degraded
                 } else {

@@ -123,13 +123,33 @@ fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
     let bus = Bus::open(&BusConfig::with_prefix(&prefix), "test_listener").unwrap();
     let obs = bus.subscriber(PAYLOAD_OBSERVATION, 256).unwrap();
     let truth = bus.subscriber(SIM_GROUND_TRUTH, 64).unwrap();
-    let mut sim = start(dir.path(), &prefix, "mode = \"realtime\"", 2.0);
+    let mut commands = bus.publisher(VELOCITY_COMMAND).unwrap();
+    let mut sim = start(dir.path(), &prefix, "mode = \"realtime\"", 2.5);
     let mut lines = sim.stdout_lines().unwrap();
     let mut frames = 0;
     let mut last_frame_seq = None;
-    let mut last_truth = None;
+    let mut truths = Vec::new();
+    // Commands count from when sim_world listens (it flies from its start).
+    assert!(commands.wait_for_subscribers(1, Duration::from_secs(20)));
+    let started = std::time::Instant::now();
+    let mut next_command = Duration::ZERO;
+    let mut k = 0;
     // Read while the publisher lives: a departed publisher's samples are reclaimed.
     let status = loop {
+        // Commands (right at 0.5) for the first second, every 0.25 s, then silence.
+        let t = started.elapsed();
+        if t >= next_command && t < Duration::from_secs(1) {
+            let now = runtime::monotonic_ns();
+            let mut c = VelocityCommand {
+                vx: 0.5,
+                deadline_ns: now + 450_000_000,
+                ..Default::default()
+            };
+            c.header.step = k;
+            commands.send(c).unwrap();
+            k += 1;
+            next_command += Duration::from_millis(250);
+        }
         obs.wait_wakeup(Duration::from_millis(20)).unwrap();
         obs.drain(|o| {
             frames += 1;
@@ -139,20 +159,29 @@ fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
             last_frame_seq = Some(o.frame_seq);
         })
         .unwrap();
-        if let Some(t) = truth.latest().unwrap() {
-            last_truth = Some(t);
-        }
+        truth
+            .drain(|t| truths.push((started.elapsed(), t)))
+            .unwrap();
         if let Some(status) = sim.wait_timeout(Duration::ZERO) {
             break status;
         }
     };
     assert!(status.success());
-    assert!((45..=75).contains(&frames), "{frames} frames in 2 s");
-    let t = last_truth.unwrap();
+    assert!((60..=90).contains(&frames), "{frames} frames in 2.5 s");
+    // Flying right while commanded; hovering (velocity decayed) once the stream stopped.
+    let vx_at = |s: f64| {
+        truths
+            .iter()
+            .find(|(t, _)| t.as_secs_f64() >= s)
+            .map(|(_, g)| g.drone_vel_mps[0])
+            .unwrap()
+    };
+    assert!(vx_at(0.9) > 0.15, "commanded 0.3 m/s right: {}", vx_at(0.9));
+    let last = truths.last().unwrap().1;
     assert!(
-        (t.drone_pos_m[2] - 1.2).abs() < 0.05,
-        "hovering at z = {}",
-        t.drone_pos_m[2]
+        last.drone_vel_mps[0].abs() < 0.05,
+        "hovers after the silence: vx = {}",
+        last.drone_vel_mps[0]
     );
     let summary = lines.next().unwrap().unwrap();
     let missed: u64 = summary
@@ -164,11 +193,8 @@ fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!(
-        missed >= 3,
-        "2 s without commands against a 0.3 s deadline: {summary}"
-    );
-    drop((obs, truth, bus));
+    assert_eq!(missed, 1, "one stop of the command stream: {summary}");
+    drop((obs, truth, commands, bus));
     assert_domain_closes(&prefix);
 }
 

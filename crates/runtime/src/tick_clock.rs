@@ -1,0 +1,71 @@
+//! [`TickClock`]: the real-time control tick, on a grid of the shared monotonic clock.
+//!
+//! Tick k starts at `k · period` of CLOCK_MONOTONIC, which every process on the machine
+//! shares. So ticks need no coordination, survive a process restart without going back, and
+//! a message's tick can be checked against the clock by whoever receives it.
+
+use std::time::Duration;
+
+use crate::clock::monotonic_ns;
+use crate::event_loop::SHUTDOWN_POLL;
+use crate::shutdown::Shutdown;
+
+/// A wall-clock tick grid of one period.
+#[derive(Debug, Clone)]
+pub struct TickClock {
+    period_ns: u64,
+    next: u64,
+    /// Ticks whose start was missed because the previous one overran.
+    pub skipped: u64,
+}
+
+impl TickClock {
+    /// A clock of `period_s` (> 0) whose first tick is the next grid point after now.
+    pub fn new(period_s: f64) -> Self {
+        let period_ns = ((period_s * 1e9) as u64).max(1);
+        Self {
+            period_ns,
+            next: monotonic_ns() / period_ns + 1,
+            skipped: 0,
+        }
+    }
+
+    /// The period in nanoseconds.
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    /// The tick that contains the monotonic time `ns`.
+    pub fn tick_of(&self, ns: u64) -> u64 {
+        ns / self.period_ns
+    }
+
+    /// Start time of tick `k` on the monotonic clock.
+    pub fn start_ns(&self, k: u64) -> u64 {
+        k.saturating_mul(self.period_ns)
+    }
+
+    /// Sleeps until the next tick starts and returns it, or `None` on shutdown. If the
+    /// caller overran past whole ticks, they are skipped (counted), never run late in a burst.
+    pub fn wait_next(&mut self, shutdown: &Shutdown) -> Option<u64> {
+        let now_tick = self.tick_of(monotonic_ns());
+        if now_tick >= self.next {
+            self.skipped += now_tick + 1 - self.next;
+            self.next = now_tick + 1;
+        }
+        loop {
+            if shutdown.requested() {
+                return None;
+            }
+            let now = monotonic_ns();
+            let due = self.start_ns(self.next);
+            if now >= due {
+                break;
+            }
+            std::thread::sleep(Duration::from_nanos(due - now).min(SHUTDOWN_POLL));
+        }
+        let k = self.next;
+        self.next += 1;
+        Some(k)
+    }
+}
