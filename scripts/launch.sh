@@ -155,7 +155,9 @@ while [ "$stopping" = 0 ]; do
     sleep 0.05
 done
 
-# Stop everything but the logger, then the logger, so the log sees the others' last words.
+# Stop everything but the logger in reverse start order (the Tello link lands while the
+# drone — real or emulated — is still there), then the logger, so the log sees the others'
+# last words.
 stop() {
     local pid=$1 waited=0
     alive "$pid" || return 0
@@ -166,8 +168,8 @@ stop() {
         kill -KILL "$pid" 2>/dev/null || true
     fi
 }
-for i in "${!pids[@]}"; do
-    [ "$i" -eq 0 ] || stop "${pids[$i]}"
+for (( i = ${#pids[@]} - 1; i > 0; i-- )); do
+    stop "${pids[$i]}"
 done
 stop "$logger_pid"
 

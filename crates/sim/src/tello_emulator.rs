@@ -15,6 +15,7 @@ use tello_protocol::{Command, Query, Reply, TelloState, AUTO_LAND_S, MAX_DATAGRA
 
 use crate::noise::{NoiseStreams, Stream};
 use crate::world::{SimWorld, SimWorldParams, WorldError};
+use shared_types::PayloadObservation;
 
 /// Faults the emulator injects into its UDP traffic.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -199,30 +200,47 @@ impl TelloEmulator {
 
     /// Serves until `stop` is set; returns the counters.
     pub fn run(&mut self, stop: &AtomicBool) -> EmulatorStats {
-        let mut buf = [0u8; MAX_DATAGRAM];
         while !stop.load(Ordering::SeqCst) {
-            match self.socket.recv_from(&mut buf) {
-                Ok((n, from)) => self.on_datagram(&buf[..n], from),
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) => {}
-                // ICMP port-unreachable from an earlier send surfaces here; not fatal.
-                Err(_) => {}
-            }
-            self.service(Instant::now());
+            self.poll(|_| {});
         }
         self.stats
     }
 
+    /// One round: waits up to 2 ms for a datagram, answers it, then brings the physics up
+    /// to now, calling `on_frame` with every camera observation taken on the way (the
+    /// simulator's "link" mode publishes them).
+    pub fn poll(&mut self, on_frame: impl FnMut(&PayloadObservation)) {
+        let mut buf = [0u8; MAX_DATAGRAM];
+        match self.socket.recv_from(&mut buf) {
+            Ok((n, from)) => self.on_datagram(&buf[..n], from),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            // ICMP port-unreachable from an earlier send surfaces here; not fatal.
+            Err(_) => {}
+        }
+        self.service(Instant::now(), on_frame);
+    }
+
+    /// The simulated world (reset at every take-off).
+    pub fn world(&self) -> &SimWorld {
+        &self.world
+    }
+
+    /// Whether the drone is airborne.
+    pub fn flying(&self) -> bool {
+        self.flight == Flight::Flying
+    }
+
     /// Physics, state packets, auto-land and due datagrams at `now`.
-    fn service(&mut self, now: Instant) {
+    fn service(&mut self, now: Instant, on_frame: impl FnMut(&PayloadObservation)) {
         let dt = now.saturating_duration_since(self.last_physics);
         self.last_physics = now;
         if self.flight == Flight::Flying {
             let c = Vector3::new(self.rc[0], self.rc[1], self.rc[2]).map(|v| f64::from(v) / 100.0);
-            self.world.advance(c, dt.as_secs_f64(), |_| {});
+            self.world.advance(c, dt.as_secs_f64(), on_frame);
             self.motor_time += dt;
             if now.saturating_duration_since(self.last_command) > self.cfg.auto_land {
                 self.flight = Flight::Landed;

@@ -9,10 +9,12 @@
 //! (`mid:..;x:..;y:..;z:..;mpry:..;`), which are accepted and ignored.
 #![warn(missing_docs)]
 
+mod client;
 mod command;
 mod reply;
 mod state;
 
+pub use client::{reply_fits, ClientConfig, ClientError, ClientStats, Event, TelloClient};
 pub use command::{Command, CommandError, Query};
 pub use reply::Reply;
 pub use state::{StateError, TelloState};

@@ -1,6 +1,7 @@
 //! The two loops of the simulator: lockstep (publish tick k, wait for command k, advance one
 //! period) and real time (camera at its frame rate, telemetry at 10 Hz, on the wall clock).
 
+use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -19,7 +20,7 @@ use shared_types::topics::{
 use shared_types::{
     DroneTelemetry, PayloadObservation, ProcessState, SimGroundTruth, VelocityCommand,
 };
-use sim::{SimWorld, SimWorldParams};
+use sim::{EmulatorConfig, Faults, SimWorld, SimWorldParams, TelloEmulator};
 
 /// The `[sim_world]` section.
 #[derive(Debug, Clone, Deserialize)]
@@ -36,6 +37,33 @@ pub struct SimWorldConfig {
     /// The simulated drone, payload, camera and tracker.
     #[serde(default)]
     pub world: SimWorldParams,
+    /// "link" mode (real time only): the drone is a Tello emulator on UDP, flown by a real
+    /// `tello_link`, instead of taking `VelocityCommand`s from the bus.
+    #[serde(default)]
+    pub link: Option<LinkModeConfig>,
+}
+
+/// `[sim_world.link]`: the emulated Tello of "link" mode.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkModeConfig {
+    /// Command address of the emulated drone.
+    pub listen: SocketAddr,
+    /// Where its state packets go (default: the commanding client's address, port 8890).
+    #[serde(default)]
+    pub state_to: Option<SocketAddr>,
+    /// Percentage of datagrams lost, each direction.
+    #[serde(default)]
+    pub loss_pct: f64,
+    /// Percentage of sent datagrams duplicated.
+    #[serde(default)]
+    pub duplicate_pct: f64,
+    /// Percentage of sent datagrams reordered.
+    #[serde(default)]
+    pub reorder_pct: f64,
+    /// Delay of every sent datagram, in milliseconds.
+    #[serde(default)]
+    pub delay_ms: u64,
 }
 
 fn default_wait_for_planner_s() -> f64 {
@@ -107,9 +135,19 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     let mut stats = LoopStats::default();
     ports.health.report(&mut stats, ProcessState::Starting, 0)?;
     world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
-    let summary = match clock.mode {
-        ClockMode::Lockstep => lockstep(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?,
-        ClockMode::Realtime => realtime(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?,
+    let summary = match (clock.mode, &cfg.link) {
+        (ClockMode::Lockstep, Some(_)) => {
+            bail!("sim_world.link: the link mode runs in real time only ([clock] mode = \"realtime\")")
+        }
+        (ClockMode::Lockstep, None) => {
+            lockstep(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?
+        }
+        (ClockMode::Realtime, None) => {
+            realtime(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?
+        }
+        (ClockMode::Realtime, Some(link_cfg)) => {
+            link(cfg, link_cfg, clock, seed, &mut ports, &mut stats, shutdown)?
+        }
     };
     ports
         .health
@@ -283,4 +321,80 @@ fn realtime(
         Some(e) => Err(e),
         None => Ok(summary),
     }
+}
+
+/// "link" mode: the drone is the Tello emulator, flown over UDP by `tello_link`; the camera
+/// observes the emulator's world. The flight time counts from take-off.
+fn link(
+    cfg: &SimWorldConfig,
+    link_cfg: &LinkModeConfig,
+    clock: &ClockConfig,
+    seed: u64,
+    ports: &mut Ports,
+    stats: &mut LoopStats,
+    shutdown: &Shutdown,
+) -> anyhow::Result<Summary> {
+    let mut ecfg = EmulatorConfig::new(link_cfg.listen);
+    ecfg.state_to = link_cfg.state_to;
+    ecfg.world = cfg.world.clone();
+    ecfg.seed = seed;
+    ecfg.faults = Faults {
+        loss_pct: link_cfg.loss_pct,
+        delay: Duration::from_millis(link_cfg.delay_ms),
+        duplicate_pct: link_cfg.duplicate_pct,
+        reorder_pct: link_cfg.reorder_pct,
+    };
+    let mut emulator =
+        TelloEmulator::bind(ecfg).context("sim_world.link: starting the emulated Tello")?;
+    println!("tello emulator listening on {}", emulator.local_addr()?);
+    let period_ns = (clock.period_s * 1e9) as u64;
+    let end_ns = (cfg.duration_s * 1e9) as u64;
+    let mut summary = Summary::default();
+    // Monotonic time minus world time, fixed for the flight (the world starts at take-off;
+    // the run ends when the drone lands).
+    let mut offset_ns: Option<u64> = None;
+    let mut next_truth_ns = 0;
+    let mut frames = Vec::new();
+    while !shutdown.requested() {
+        let started = Instant::now();
+        frames.clear();
+        emulator.poll(|f| frames.push(*f));
+        let world = emulator.world();
+        let t = world.time_ns();
+        if !emulator.flying() {
+            if offset_ns.is_some() {
+                println!("sim_world link: the drone landed");
+                break;
+            }
+            continue;
+        }
+        let offset = *offset_ns.get_or_insert_with(|| runtime::monotonic_ns().saturating_sub(t));
+        for f in &frames {
+            let mut o = *f;
+            o.header.stamp_ns = f.frame_stamp_ns + offset;
+            o.header.step = o.header.stamp_ns / period_ns;
+            o.frame_stamp_ns = o.header.stamp_ns;
+            ports.observation.send(o)?;
+        }
+        if t >= next_truth_ns {
+            let mut m = world.ground_truth((t + offset) / period_ns);
+            m.header.stamp_ns = t + offset;
+            ports.truth.send(m)?;
+            next_truth_ns += period_ns;
+            summary.ticks += 1;
+        }
+        stats.record(started.elapsed());
+        ports
+            .health
+            .maybe_report(stats, ProcessState::Running, (t + offset) / period_ns)?;
+        if t >= end_ns {
+            break;
+        }
+    }
+    let e = emulator.stats();
+    println!(
+        "sim_world link: {} datagrams received, {} sent, {} dropped, {} duplicated, {} reordered, {} malformed, {} auto-landings",
+        e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.auto_landings
+    );
+    Ok(summary)
 }

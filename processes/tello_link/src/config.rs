@@ -1,0 +1,173 @@
+//! The `[tello_link]` section.
+
+use std::net::{IpAddr, SocketAddr};
+use std::time::Duration;
+
+use runtime::config::MissionFile;
+use serde::Deserialize;
+
+/// The `[tello_link]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    /// The drone's command address (a real Tello: 192.168.10.1:8889).
+    pub drone: SocketAddr,
+    /// Local address for commands and replies (port 0: any free port).
+    #[serde(default = "d_command_bind")]
+    pub command_bind: SocketAddr,
+    /// Local address for state packets (a real Tello sends them to port 8890).
+    #[serde(default = "d_state_bind")]
+    pub state_bind: SocketAddr,
+    /// Longest wait for a reply.
+    #[serde(default = "d_reply_timeout")]
+    pub reply_timeout_s: f64,
+    /// Longest wait for the reply to `takeoff` (the drone answers once airborne).
+    #[serde(default = "d_takeoff_timeout")]
+    pub takeoff_timeout_s: f64,
+    /// Quiet time after each reply, so duplicated or reordered copies are not taken as the
+    /// answer to the next command.
+    #[serde(default = "d_settle")]
+    pub settle_s: f64,
+    /// Tries of the `command` handshake (and of `land`).
+    #[serde(default = "d_attempts")]
+    pub handshake_attempts: u32,
+    /// Take off after the handshake (false: stay on the ground, stream nothing).
+    #[serde(default = "d_true")]
+    pub takeoff: bool,
+    /// Normalised command × scale = `rc` fraction, per axis (right, forward, up).
+    #[serde(default = "d_scale")]
+    pub rc_scale: [f32; 3],
+    /// Period at which the current `rc` is re-sent (lost datagrams heal, and it keeps the
+    /// drone from landing by itself after 15 s).
+    #[serde(default = "d_rc_period")]
+    pub rc_period_s: f64,
+    /// Land after this long without a valid command.
+    #[serde(default = "d_land_after")]
+    pub land_after_s: f64,
+    /// Refuse to take off below this battery charge.
+    #[serde(default = "d_min_battery")]
+    pub min_battery_pct: f64,
+    /// Period of the `battery?` query in flight.
+    #[serde(default = "d_status_period")]
+    pub status_period_s: f64,
+    /// Allow a drone address that is neither loopback nor private (a real Tello is on its
+    /// own 192.168.10.x network; anything else is most likely a mistake).
+    #[serde(default)]
+    pub allow_public_address: bool,
+}
+
+fn d_command_bind() -> SocketAddr {
+    SocketAddr::from(([0, 0, 0, 0], 0))
+}
+fn d_state_bind() -> SocketAddr {
+    SocketAddr::from(([0, 0, 0, 0], tello_protocol::STATE_PORT))
+}
+fn d_reply_timeout() -> f64 {
+    0.5
+}
+fn d_takeoff_timeout() -> f64 {
+    10.0
+}
+fn d_settle() -> f64 {
+    0.2
+}
+fn d_attempts() -> u32 {
+    5
+}
+fn d_true() -> bool {
+    true
+}
+fn d_scale() -> [f32; 3] {
+    [1.0; 3]
+}
+fn d_rc_period() -> f64 {
+    0.1
+}
+fn d_land_after() -> f64 {
+    3.0
+}
+fn d_min_battery() -> f64 {
+    20.0
+}
+fn d_status_period() -> f64 {
+    2.0
+}
+
+/// Whether a drone address may be commanded without `allow_public_address`.
+pub fn is_local(ip: IpAddr) -> bool {
+    match ip {
+        IpAddr::V4(v4) => v4.is_loopback() || v4.is_private() || v4.is_link_local(),
+        IpAddr::V6(v6) => v6.is_loopback(),
+    }
+}
+
+impl LinkConfig {
+    /// Reads and checks `[tello_link]`.
+    pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        let cfg: LinkConfig = mission.section("tello_link")?;
+        for (key, v) in [
+            ("tello_link.reply_timeout_s", cfg.reply_timeout_s),
+            ("tello_link.takeoff_timeout_s", cfg.takeoff_timeout_s),
+            ("tello_link.rc_period_s", cfg.rc_period_s),
+            ("tello_link.land_after_s", cfg.land_after_s),
+            ("tello_link.status_period_s", cfg.status_period_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(mission
+                    .invalid(key, "must be a positive number of seconds")
+                    .into());
+            }
+        }
+        if !(cfg.settle_s.is_finite() && cfg.settle_s >= 0.0) {
+            return Err(mission
+                .invalid("tello_link.settle_s", "must be a number of seconds >= 0")
+                .into());
+        }
+        if cfg.handshake_attempts == 0 {
+            return Err(mission
+                .invalid("tello_link.handshake_attempts", "must be at least 1")
+                .into());
+        }
+        if !cfg
+            .rc_scale
+            .iter()
+            .all(|s| s.is_finite() && (0.0..=1.0).contains(s))
+        {
+            return Err(mission
+                .invalid("tello_link.rc_scale", "each scale must be in 0..=1")
+                .into());
+        }
+        if !(0.0..=100.0).contains(&cfg.min_battery_pct) {
+            return Err(mission
+                .invalid(
+                    "tello_link.min_battery_pct",
+                    "must be a percentage in 0..=100",
+                )
+                .into());
+        }
+        if !cfg.allow_public_address && !is_local(cfg.drone.ip()) {
+            return Err(mission
+                .invalid(
+                    "tello_link.drone",
+                    format!(
+                        "{} is neither loopback nor a private address; a Tello is on its own \
+                         network (192.168.10.1). Set allow_public_address = true if this is meant",
+                        cfg.drone
+                    ),
+                )
+                .into());
+        }
+        Ok(cfg)
+    }
+
+    /// The client's part.
+    pub fn client(&self) -> tello_protocol::ClientConfig {
+        tello_protocol::ClientConfig {
+            drone: self.drone,
+            command_bind: self.command_bind,
+            state_bind: self.state_bind,
+            reply_timeout: Duration::from_secs_f64(self.reply_timeout_s),
+            settle: Duration::from_secs_f64(self.settle_s),
+        }
+    }
+}

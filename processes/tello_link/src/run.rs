@@ -1,0 +1,204 @@
+//! The link's loop: commands in, `rc` out, state in, telemetry out, failsafes.
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use runtime::{CommandWatchdog, HealthReporter, LoopStats, ProcessContext};
+use shared_types::topics::{DRONE_TELEMETRY, VELOCITY_COMMAND};
+use shared_types::{FlightState, LinkState, ProcessState};
+use tello_protocol::{Command, Event, Query, Reply, TelloClient};
+
+use crate::config::LinkConfig;
+use crate::telemetry::from_state;
+
+/// No state packet for this long: the link is lost.
+const STATE_SILENCE: Duration = Duration::from_secs(1);
+/// How often the loop looks at the sockets when no command wakes it.
+const POLL: Duration = Duration::from_millis(5);
+
+const HOVER: Command = Command::Rc {
+    right: 0,
+    forward: 0,
+    up: 0,
+    yaw: 0,
+};
+
+/// What the link did, printed at the end.
+#[derive(Debug, Default)]
+struct Counters {
+    /// Times the command stream stopped and the drone was made to hover.
+    hovers: u64,
+    /// Why the drone landed, if it did.
+    landed: Option<&'static str>,
+}
+
+/// Runs the link until shutdown; lands on the way out.
+pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
+    let (clock, bus, shutdown) = (&ctx.clock, &ctx.bus, &ctx.shutdown);
+    let period_ns = (clock.period_s * 1e9) as u64;
+    let commands = bus.subscriber(VELOCITY_COMMAND, 16)?;
+    let mut telemetry = bus.publisher(DRONE_TELEMETRY)?;
+    let mut health = HealthReporter::new(bus, "tello_link")?;
+    let mut stats = LoopStats::default();
+    health.report(&mut stats, ProcessState::Starting, 0)?;
+    let mut client = TelloClient::open(cfg.client()).context("opening the link")?;
+    println!("state on {}", client.state_addr()?);
+    let timeout = Duration::from_secs_f64(cfg.reply_timeout_s);
+    let mut events = Vec::new();
+
+    // Handshake, battery, take-off: blocking, nothing else to do yet.
+    let hello = client.request(Command::Sdk, cfg.handshake_attempts, timeout, &mut events)?;
+    match hello {
+        Some(Reply::Ok) => {}
+        Some(r) => bail!("the drone at {} answered `command` with {r:?}", cfg.drone),
+        None => bail!(
+            "no answer to `command` from {} after {} attempts of {} s",
+            cfg.drone,
+            cfg.handshake_attempts,
+            cfg.reply_timeout_s
+        ),
+    }
+    let battery = client
+        .request(Command::Read(Query::Battery), 3, timeout, &mut events)?
+        .and_then(|r| r.number());
+    let mut flight = FlightState::Landed;
+    if cfg.takeoff {
+        match battery {
+            Some(b) if b < cfg.min_battery_pct => bail!(
+                "battery at {b}% is below tello_link.min_battery_pct = {}%: refusing to take off",
+                cfg.min_battery_pct
+            ),
+            Some(_) => {}
+            None => bail!("the drone did not report its battery: refusing to take off"),
+        }
+        let takeoff = Duration::from_secs_f64(cfg.takeoff_timeout_s);
+        match client.request(Command::Takeoff, 1, takeoff, &mut events)? {
+            Some(Reply::Ok) => flight = FlightState::Flying,
+            Some(r) => bail!("take-off refused: {r}"),
+            None => bail!(
+                "no answer to `takeoff` within {} s (the drone may be airborne: land it by hand)",
+                cfg.takeoff_timeout_s
+            ),
+        }
+    }
+    tracing::info!(drone = %cfg.drone, ?battery, "link up");
+
+    let mut watchdog = CommandWatchdog::new(period_ns);
+    let mut counters = Counters::default();
+    let land_after = Duration::from_secs_f64(cfg.land_after_s);
+    let rc_period = Duration::from_secs_f64(cfg.rc_period_s);
+    let status_period = Duration::from_secs_f64(cfg.status_period_s);
+    let mut last_active = Instant::now();
+    let mut last_rc: Option<Command> = None;
+    let mut next_rc = Instant::now();
+    let mut next_status = Instant::now() + status_period;
+    let mut last_state = Instant::now();
+    let mut link = LinkState::Connected;
+    let mut hovering = true;
+    while !shutdown.requested() {
+        commands.wait_wakeup(POLL)?;
+        let started = Instant::now();
+        let now_ns = runtime::monotonic_ns();
+        commands.drain(|c| {
+            let _ = watchdog.offer(&c, now_ns);
+        })?;
+        let now = Instant::now();
+        events.clear();
+        client.poll(now, &mut events);
+        for e in &events {
+            match e {
+                Event::State(s) => {
+                    last_state = now;
+                    link = LinkState::Connected;
+                    let mut m = from_state(s, link, flight);
+                    m.state_packets = client.stats().state_packets as u32;
+                    m.header.step = now_ns / period_ns;
+                    m.header.stamp_ns = now_ns;
+                    telemetry.send(m)?;
+                }
+                Event::Answered {
+                    command: Command::Land,
+                    reply: Reply::Ok,
+                } => flight = FlightState::Landed,
+                Event::Answered { .. } | Event::TimedOut { .. } => {}
+            }
+        }
+        if now.duration_since(last_state) > STATE_SILENCE && link != LinkState::Lost {
+            link = LinkState::Lost;
+            tracing::warn!("no state packet for {STATE_SILENCE:?}");
+        }
+        if flight == FlightState::Flying {
+            let velocity = watchdog.current(now_ns);
+            if velocity.is_some() {
+                last_active = now;
+                hovering = false;
+            } else if !hovering {
+                hovering = true;
+                counters.hovers += 1;
+                tracing::warn!("command deadline passed: hover");
+            }
+            let rc = velocity.map_or(HOVER, |v| {
+                let s = cfg.rc_scale;
+                Command::rc_from_normalised(v[0] * s[0], v[1] * s[1], v[2] * s[2], 0.0)
+            });
+            if now.duration_since(last_active) > land_after {
+                tracing::warn!("no command for {} s: landing", cfg.land_after_s);
+                client.send_rc(HOVER)?;
+                flight = FlightState::Landing;
+                counters.landed = Some("command silence");
+            } else if last_rc != Some(rc) || now >= next_rc {
+                client.send_rc(rc)?;
+                last_rc = Some(rc);
+                next_rc = now + rc_period;
+            }
+        }
+        if flight == FlightState::Landing && client.ready(now) {
+            client.send(Command::Land, now)?;
+        }
+        if flight == FlightState::Flying && client.ready(now) && now >= next_status {
+            client.send(Command::Read(Query::Battery), now)?;
+            next_status = now + status_period;
+        }
+        stats.record(started.elapsed());
+        stats.missed_deadlines = watchdog.expiries;
+        let state = match (flight, link) {
+            (_, LinkState::Lost) | (FlightState::Landing | FlightState::Landed, _) => {
+                ProcessState::Degraded
+            }
+            _ if counters.hovers > 0 => ProcessState::Degraded,
+            _ => ProcessState::Running,
+        };
+        health.maybe_report(&mut stats, state, now_ns / period_ns)?;
+    }
+
+    // Shutdown: stop, then land (retried: a lost `land` must not leave the drone up).
+    if matches!(flight, FlightState::Flying | FlightState::Landing) {
+        client.send_rc(HOVER)?;
+        let landed = client.request(Command::Land, cfg.handshake_attempts, timeout, &mut events)?;
+        counters.landed.get_or_insert("shutdown");
+        if landed.is_none() {
+            tracing::error!("no answer to `land` from {}", cfg.drone);
+        }
+    }
+    let _ = health.report(&mut stats, ProcessState::Stopping, 0);
+    let s = client.stats();
+    println!(
+        "tello_link: {} commands, {} answered, {} timeouts, {} unsolicited replies, {} misfits, \
+         {} rc sent, {} state packets, {} bad state packets, {} foreign datagrams, \
+         {} rejected velocity commands, {} hovers, landed: {}",
+        s.commands,
+        s.answered,
+        s.timeouts,
+        s.unsolicited,
+        s.misfits,
+        s.rc_sent,
+        s.state_packets,
+        s.bad_state,
+        s.foreign,
+        watchdog.rejected(),
+        counters.hovers,
+        counters.landed.unwrap_or("no")
+    );
+    Ok(ExitCode::SUCCESS)
+}
