@@ -5,7 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 wire_struct! {
     /// True drone and payload state and the true latent label, published by the simulator.
-    #[type_name("latent_flight::SimGroundTruth::v1")]
+    #[type_name("latent_flight::SimGroundTruth::v2")]
     pub message struct SimGroundTruth {
         /// Common header.
         pub header: Header [""],
@@ -29,11 +29,15 @@ wire_struct! {
         pub payload_v_px: f32 ["px"],
         /// Noise-free blob area.
         pub payload_area_px: f32 ["px^2"],
+        /// Velocity command the drone flies (normalised vx, vy, vz; zero when hovering).
+        pub command: [f32; 3] ["1"],
         /// Latent dimensions in use.
         pub latent_dims: u8 [""],
         /// 1 when a payload hangs from the drone.
         pub payload_attached: u8 [""],
+        /// 1 when the drone hovers because no valid command is in force (the failsafe).
+        pub hovering: u8 [""],
         /// Reserved, zero.
-        pub reserved: [u8; 2] [""],
+        pub reserved: [u8; 5] [""],
     }
 }

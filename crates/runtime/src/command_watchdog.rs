@@ -86,6 +86,11 @@ impl CommandWatchdog {
         None
     }
 
+    /// The velocity of the newest command taken (in force until [`Self::valid_until_ns`]).
+    pub fn velocity(&self) -> [f32; 3] {
+        self.velocity
+    }
+
     /// When the command in force stops being valid (monotonic ns; 0 before any command).
     pub fn valid_until_ns(&self) -> u64 {
         self.valid_until_ns

@@ -35,6 +35,9 @@ pub struct SimWorldParams {
     pub hold_frames: u32,
     /// The latent label of this configuration (ground truth only, e.g. −1 / +1 for 18 / 30 cm).
     pub latent: Vec<f32>,
+    /// Intervals `[start_s, end_s]` of world time (from the world's start, settling
+    /// included) in which something hides the payload: the camera sees no blob.
+    pub occlusions: Vec<[f64; 2]>,
 }
 
 impl Default for SimWorldParams {
@@ -49,6 +52,7 @@ impl Default for SimWorldParams {
             wind_tau_s: 2.0,
             hold_frames: 3,
             latent: vec![1.0],
+            occlusions: Vec::new(),
         }
     }
 }
@@ -121,6 +125,16 @@ impl SimWorld {
             return Err(WorldError::World(
                 "wind_sigma_mps must be >= 0 and wind_tau_s > 0".into(),
             ));
+        }
+        if let Some(o) = params
+            .occlusions
+            .iter()
+            .find(|o| !(o[0].is_finite() && o[1].is_finite() && 0.0 <= o[0] && o[0] <= o[1]))
+        {
+            return Err(WorldError::World(format!(
+                "occlusions: [{}, {}] is not an interval of seconds [start, end] with 0 <= start <= end",
+                o[0], o[1]
+            )));
         }
         let noise = NoiseStreams::new(seed);
         let start = Vector3::from(params.start_pos_m);
@@ -211,7 +225,14 @@ impl SimWorld {
 
     fn take_frame(&mut self) {
         let truth = self.camera.project(&self.drone.state().payload_pos_m);
-        let seen = self.tracker.frame(truth, &self.camera);
+        let t_s = self.time_ns as f64 * 1e-9;
+        let hidden = self
+            .params
+            .occlusions
+            .iter()
+            .any(|o| (o[0]..o[1]).contains(&t_s));
+        // The tracker's noise streams advance either way, so an occlusion changes nothing else.
+        let seen = self.tracker.frame(truth, &self.camera).filter(|_| !hidden);
         let (blob, state) = match seen {
             Some(b) => {
                 // Like the real tracker: stable once it has been seen consistently.
@@ -318,6 +339,11 @@ impl SimWorld {
             payload_u_px: blob.map_or(f32::NAN, |b| b.u_px as f32),
             payload_v_px: blob.map_or(f32::NAN, |b| b.v_px as f32),
             payload_area_px: blob.map_or(f32::NAN, |b| b.area_px as f32),
+            command: [
+                self.command.x as f32,
+                self.command.y as f32,
+                self.command.z as f32,
+            ],
             latent_dims: self.params.latent.len() as u8,
             payload_attached: u8::from(p.has_payload()),
             ..Default::default()

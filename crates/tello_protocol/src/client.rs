@@ -287,23 +287,35 @@ impl TelloClient {
     }
 
     /// Sends `command` and waits for its answer, retrying up to `attempts` times in all;
-    /// blocking (start-up and shutdown, where nothing else runs). `None`: never answered.
+    /// blocking (start-up and shutdown, where nothing else runs), given up when `cancelled`
+    /// says so. `None`: never answered. A retry goes out at once, without the quiet time: the
+    /// commands retried (`command`, `land`, reads) mean the same whichever attempt a reply
+    /// answers.
     pub fn request(
         &mut self,
         command: Command,
         attempts: u32,
         timeout: Duration,
         events: &mut Vec<Event>,
+        cancelled: impl Fn() -> bool,
     ) -> Result<Option<Reply>, ClientError> {
-        for _ in 0..attempts.max(1) {
-            loop {
-                let now = Instant::now();
-                self.poll(now, events);
-                if self.ready(now) {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(2));
+        // Wait out a quiet time left by earlier traffic.
+        loop {
+            let now = Instant::now();
+            self.poll(now, events);
+            if self.ready(now) {
+                break;
             }
+            if cancelled() {
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        for _ in 0..attempts.max(1) {
+            if cancelled() {
+                return Ok(None);
+            }
+            self.quiet_until = Instant::now();
             self.send_with_timeout(command, Instant::now(), timeout)?;
             loop {
                 std::thread::sleep(Duration::from_millis(2));
@@ -317,6 +329,7 @@ impl TelloClient {
                 match answer {
                     Some(Some(reply)) => return Ok(Some(reply)),
                     Some(None) => break,
+                    None if cancelled() => return Ok(None),
                     None => {}
                 }
             }

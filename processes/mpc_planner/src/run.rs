@@ -462,10 +462,11 @@ fn realtime(
             }
         }
         let fresh = newest.filter(|o| start_ns.saturating_sub(o.header.stamp_ns) <= max_age_ns);
-        // The command holds until the end of the next tick: the next command is sent within
-        // that tick unless its plan overran the whole period (a missed deadline). So a
-        // stream that stops makes the drone hover at most two periods after this tick began.
-        let deadline_ns = start_ns + 2 * period_ns;
+        // The command holds until the next one is due at the latest (next tick start plus
+        // the plan budget), plus a fifth of a period for delivery and scheduling jitter: a
+        // stream that stops makes the drone hover within period + budget + T/5 (≤ 0.45 s at
+        // the defaults).
+        let deadline_ns = start_ns + period_ns + budget_ns + period_ns / 5;
         planner.tick(k, fresh.as_ref(), start_ns, deadline_ns)?;
         let elapsed = started.elapsed();
         if elapsed.as_nanos() as u64 > period_ns {

@@ -235,6 +235,7 @@ fn realtime(
     let period_ns = (clock.period_s * 1e9) as u64;
     let frame_period = Duration::from_secs_f64(1.0 / world.params().camera.fps);
     let mut watchdog = CommandWatchdog::new(period_ns);
+    let mut was_hovering = true;
     let mut summary = Summary::default();
     let mut next_telemetry_ns = sim_origin_ns;
     let mut next_truth_ns = sim_origin_ns;
@@ -246,31 +247,21 @@ fn realtime(
         .interval(frame_period)
         .run(shutdown, stats, |wake, stats| {
             let result = (|| -> anyhow::Result<Flow> {
-                match wake {
-                    Wake::Data(_) => {
-                        let now = runtime::monotonic_ns();
-                        ports.command.drain(|c| {
-                            let _ = watchdog.offer(&c, now);
-                        })?;
-                    }
-                    Wake::MissedDeadline(_) => {}
-                    Wake::Tick => {}
-                }
-                // Past the command's deadline the drone hovers, as the Tello link makes it.
+                // Bring the world up to the wall clock first, with the command that was in
+                // force: until its deadline, then hover (as the Tello link makes it), so the
+                // failsafe acts at the deadline itself, not at the next wake.
                 let now = runtime::monotonic_ns();
-                let command = watchdog.current(now).map_or(Vector3::zeros(), |v| {
-                    Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
-                });
-                // Bring the world up to the wall clock, publishing camera frames as taken.
                 let now_sim = wall_to_sim(now).min(end_ns);
-                let behind_s = now_sim.saturating_sub(world.time_ns()) as f64 * 1e-9;
+                let until_sim = wall_to_sim(watchdog.valid_until_ns()).min(now_sim);
+                let v = watchdog.velocity();
+                let flying = Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
                 // Stamps on the monotonic clock, ticks on its grid (runtime::TickClock), as
                 // the planner numbers them.
                 let stamp = |t_ns: u64| start_ns + t_ns.saturating_sub(sim_origin_ns);
                 let step = |t_ns: u64| stamp(t_ns) / period_ns;
                 let mut send_error = None;
                 let observation = &mut ports.observation;
-                world.advance(command, behind_s, |frame| {
+                let mut on_frame = |frame: &PayloadObservation| {
                     let mut f = *frame;
                     f.header.step = step(f.frame_stamp_ns);
                     f.header.stamp_ns = stamp(f.frame_stamp_ns);
@@ -278,7 +269,36 @@ fn realtime(
                     if let Err(e) = observation.send(f) {
                         send_error = Some(e);
                     }
-                });
+                };
+                let t0 = world.time_ns();
+                if until_sim > t0 {
+                    world.advance(flying, (until_sim - t0) as f64 * 1e-9, &mut on_frame);
+                }
+                let t1 = world.time_ns();
+                if now_sim > t1 && !was_hovering {
+                    // The failsafe's moment, recorded when it happens, not at the next tick.
+                    let mut m = world.ground_truth(step(t1));
+                    m.header.stamp_ns = stamp(t1);
+                    m.hovering = 1;
+                    m.command = [0.0; 3];
+                    ports.truth.send(m)?;
+                }
+                if now_sim > t1 {
+                    world.advance(
+                        Vector3::zeros(),
+                        (now_sim - t1) as f64 * 1e-9,
+                        &mut on_frame,
+                    );
+                }
+                // (Counts the expiry if the command ran out on the way.)
+                let _ = watchdog.current(now);
+                // Then take what arrived: it flies from now on.
+                if matches!(wake, Wake::Data(_)) {
+                    ports.command.drain(|c| {
+                        let _ = watchdog.offer(&c, now);
+                    })?;
+                }
+                let hovering = watchdog.current(now).is_none();
                 if let Some(e) = send_error {
                     return Err(e.into());
                 }
@@ -292,10 +312,17 @@ fn realtime(
                 if t >= next_truth_ns {
                     let mut m = world.ground_truth(step(t));
                     m.header.stamp_ns = stamp(t);
+                    m.hovering = u8::from(hovering);
                     ports.truth.send(m)?;
                     next_truth_ns += period_ns;
                     summary.ticks += 1;
+                } else if was_hovering && !hovering {
+                    // Commands are back: recorded at once as well.
+                    let mut m = world.ground_truth(step(t));
+                    m.header.stamp_ns = stamp(t);
+                    ports.truth.send(m)?;
                 }
+                was_hovering = hovering;
                 stats.dropped_messages = ports.command.stats().lost;
                 summary.missed = watchdog.expiries;
                 summary.stale = watchdog.rejected();
@@ -364,6 +391,11 @@ fn link(
         if !emulator.flying() {
             if offset_ns.is_some() {
                 println!("sim_world link: the drone landed");
+                // Keep answering a moment: the link may retry `land` if its reply was lost.
+                let until = Instant::now() + Duration::from_secs(1);
+                while Instant::now() < until && !shutdown.requested() {
+                    emulator.poll(|_| {});
+                }
                 break;
             }
             continue;

@@ -33,6 +33,20 @@ struct Counters {
     landed: Option<&'static str>,
 }
 
+/// Sends hover then `land`, retried every 0.25 s for up to 1.5 s (so the link exits within
+/// 2 s of a shutdown request even over a lossy link; each attempt reaches the drone with the
+/// link's own odds, so six make a lost `land` unlikely).
+fn land(client: &mut TelloClient, events: &mut Vec<Event>) -> anyhow::Result<()> {
+    client.send_rc(HOVER)?;
+    let answer = client.request(Command::Land, 6, Duration::from_millis(250), events, || {
+        false
+    })?;
+    if answer.is_none() {
+        tracing::error!("no answer to `land`: the drone may still be flying");
+    }
+    Ok(())
+}
+
 /// Runs the link until shutdown; lands on the way out.
 pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, bus, shutdown) = (&ctx.clock, &ctx.bus, &ctx.shutdown);
@@ -48,8 +62,16 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let mut events = Vec::new();
 
     // Handshake, battery, take-off: blocking, nothing else to do yet.
-    let hello = client.request(Command::Sdk, cfg.handshake_attempts, timeout, &mut events)?;
+    let stop = || shutdown.requested();
+    let hello = client.request(
+        Command::Sdk,
+        cfg.handshake_attempts,
+        timeout,
+        &mut events,
+        stop,
+    )?;
     match hello {
+        _ if shutdown.requested() => return Ok(ExitCode::SUCCESS),
         Some(Reply::Ok) => {}
         Some(r) => bail!("the drone at {} answered `command` with {r:?}", cfg.drone),
         None => bail!(
@@ -60,7 +82,13 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         ),
     }
     let battery = client
-        .request(Command::Read(Query::Battery), 3, timeout, &mut events)?
+        .request(
+            Command::Read(Query::Battery),
+            cfg.handshake_attempts,
+            timeout,
+            &mut events,
+            stop,
+        )?
         .and_then(|r| r.number());
     let mut flight = FlightState::Landed;
     if cfg.takeoff {
@@ -73,7 +101,12 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
             None => bail!("the drone did not report its battery: refusing to take off"),
         }
         let takeoff = Duration::from_secs_f64(cfg.takeoff_timeout_s);
-        match client.request(Command::Takeoff, 1, takeoff, &mut events)? {
+        match client.request(Command::Takeoff, 1, takeoff, &mut events, stop)? {
+            _ if shutdown.requested() => {
+                // Interrupted during take-off: it may be airborne, so land.
+                land(&mut client, &mut events)?;
+                return Ok(ExitCode::SUCCESS);
+            }
             Some(Reply::Ok) => flight = FlightState::Flying,
             Some(r) => bail!("take-off refused: {r}"),
             None => bail!(
@@ -174,12 +207,8 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
 
     // Shutdown: stop, then land (retried: a lost `land` must not leave the drone up).
     if matches!(flight, FlightState::Flying | FlightState::Landing) {
-        client.send_rc(HOVER)?;
-        let landed = client.request(Command::Land, cfg.handshake_attempts, timeout, &mut events)?;
+        land(&mut client, &mut events)?;
         counters.landed.get_or_insert("shutdown");
-        if landed.is_none() {
-            tracing::error!("no answer to `land` from {}", cfg.drone);
-        }
     }
     let _ = health.report(&mut stats, ProcessState::Stopping, 0);
     let s = client.stats();
