@@ -59,7 +59,7 @@ fn model(dir: &Path) -> PathBuf {
     model
 }
 
-fn mission(dir: &Path, prefix: &str, model: &Path, seconds: f64) -> PathBuf {
+fn mission(dir: &Path, prefix: &str, model: &Path, seconds: f64, world: &str) -> PathBuf {
     let iox = workspace_root().join("config/iceoryx2.toml");
     let text = format!(
         r#"[launch]
@@ -82,6 +82,7 @@ duration_s = {seconds}
 
 [sim_world.world]
 start_pos_m = [0.45, 0.0, 1.35]
+{world}
 
 [latent_estimator]
 model = "{model}"
@@ -135,7 +136,7 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
     let model = model(tmp.path());
     let ticks = 240u64; // 60 s
     let a = DomainGuard::new("mission_a");
-    let (msgs, summary) = fly(&mission(tmp.path(), a.prefix(), &model, 60.0));
+    let (msgs, summary) = fly(&mission(tmp.path(), a.prefix(), &model, 60.0, ""));
     assert!(summary.complete);
     for topic in [
         "latent_flight/payload_observation",
@@ -200,7 +201,7 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
 
     // The same seed: identical payloads (wall-clock fields aside: health and plan time).
     let b = DomainGuard::new("mission_b");
-    let (again, _) = fly(&mission(tmp.path(), b.prefix(), &model, 60.0));
+    let (again, _) = fly(&mission(tmp.path(), b.prefix(), &model, 60.0, ""));
     let strip = |m: &[(String, serde_json::Value)]| -> Vec<(String, serde_json::Value)> {
         m.iter()
             .filter(|(t, _)| t != "latent_flight/health")
@@ -230,4 +231,69 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
         };
         assert_eq!(pick(&x), pick(&y), "{topic} differs between runs");
     }
+}
+
+#[test]
+fn a_blob_lost_for_3_s_means_hover_and_no_latent_update_then_recovery() {
+    let tmp = TempDir::new("occlusion").unwrap();
+    let model = model(tmp.path());
+    let d = DomainGuard::new("occlusion");
+    // World time includes 1 s of settling: the blob is hidden over ticks 20..32.
+    let (msgs, summary) = fly(&mission(
+        tmp.path(),
+        d.prefix(),
+        &model,
+        16.0,
+        "occlusions = [[6.0, 9.0]]",
+    ));
+    assert!(summary.complete);
+    let by_step = |topic: &str| -> BTreeMap<u64, serde_json::Value> {
+        msgs.iter()
+            .filter(|(t, _)| t == topic)
+            .map(|(_, v)| (v["header"]["step"].as_u64().unwrap(), v.clone()))
+            .collect()
+    };
+    let obs = by_step("latent_flight/payload_observation");
+    let cmd = by_step("latent_flight/velocity_command");
+    let est = by_step("latent_flight/latent_estimate");
+    let lost: Vec<u64> = obs
+        .iter()
+        .filter(|(_, o)| o["track_state"] == 0)
+        .map(|(&k, _)| k)
+        .collect();
+    assert!(lost.len() >= 10, "untracked ticks {lost:?}");
+    assert!(lost.iter().all(|k| (20..=33).contains(k)), "{lost:?}");
+    for k in &lost {
+        // Hover, marked as the failsafe's.
+        let c = &cmd[k];
+        assert_eq!(c["source"], 1, "tick {k}: {c}");
+        for axis in ["vx", "vy", "vz"] {
+            assert_eq!(c[axis], 0.0, "tick {k}: {c}");
+        }
+        // No latent update: no inference steps, the posterior as it was.
+        let (e, before) = (&est[k], &est[&(k - 1)]);
+        assert_eq!(e["inference_steps"], 0, "tick {k}: {e}");
+        assert_eq!(e["mean"], before["mean"], "tick {k}");
+        assert_eq!(e["sigma"], before["sigma"], "tick {k}");
+    }
+    // Recovery: planned commands and inference again once the blob is back, and the payload
+    // back near its waypoints by the end.
+    let back = lost.iter().max().unwrap() + 3;
+    assert!((back..back + 8).all(|k| cmd[&k]["source"] == 0));
+    assert!((back..back + 8).all(|k| est[&k]["inference_steps"].as_u64().unwrap() > 0));
+    let goal = by_step("latent_flight/waypoints");
+    let errors: Vec<f64> = (56..64)
+        .filter(|k| obs[k]["track_state"] == 2)
+        .map(|k| {
+            let (o, w) = (&obs[&k], &goal[&k]);
+            (o["u_px"].as_f64().unwrap() - w["u_px"][0].as_f64().unwrap())
+                .hypot(o["v_px"].as_f64().unwrap() - w["v_px"][0].as_f64().unwrap())
+        })
+        .collect();
+    assert!(errors.len() >= 6);
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(
+        mean < 40.0,
+        "tracking error after the recovery {mean:.1} px"
+    );
 }

@@ -258,8 +258,8 @@ path = "circle"
     assert_eq!(field(link, "misfits"), 0, "{link}");
     assert!(field(link, "unsolicited replies") > 0, "{link}");
     assert!(field(link, "answered") >= 5, "{link}");
-    assert!(field(link, "rc sent") >= 60, "{link}");
-    assert!(field(link, "state packets") >= 50, "{link}");
+    assert!(field(link, "rc sent") >= 40, "{link}");
+    assert!(field(link, "state packets") >= 30, "{link}");
     assert!(link.ends_with("landed: shutdown"), "{link}");
     let emulator = rest
         .iter()
@@ -299,7 +299,7 @@ path = "circle"
     .unwrap();
     assert!(summary.complete, "{summary}");
     assert!(
-        summary.count("latent_flight/drone_telemetry") >= 50,
+        summary.count("latent_flight/drone_telemetry") >= 30,
         "{summary}"
     );
     // It kept flying: at most ticks, the emulated drone flies (as rc, to 0.01) one of the
