@@ -1,0 +1,18 @@
+//! The camera tracker's algorithms on RGB8 frames (no I/O beyond reading frame files): the
+//! real rig's pipeline (DESIGN.md §2) of HSV in-range, erode/dilate, largest blob, centroid
+//! and area, and the gating that makes a track stable, held or lost.
+#![warn(missing_docs)]
+
+mod components;
+mod gate;
+mod hsv;
+mod morphology;
+mod source;
+mod tracker;
+
+pub use components::{largest_component, Component, Components};
+pub use gate::{GateConfig, TrackGate, Tracked};
+pub use hsv::{hsv_mask, HsvRange};
+pub use morphology::{erode_3x3, open_3x3};
+pub use source::{FrameSource, RawReplay, SourceError, VideoFrame, Y4mReplay};
+pub use tracker::{BlobTracker, Detection, TrackerConfig};
