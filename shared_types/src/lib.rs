@@ -20,6 +20,7 @@ mod wire_struct;
 
 mod command;
 mod field;
+mod frame;
 mod ground_truth;
 mod health;
 mod latent;
@@ -34,6 +35,7 @@ pub mod topics;
 
 pub use command::{CommandSource, VelocityCommand, NO_FRAME};
 pub use field::{write_json_schema, write_json_string, FieldDesc, FieldType, Scalar, WireField};
+pub use frame::{FrameHeader, PixelFormat, CAMERA_FRAMES, FRAME_BUFFER, MAX_FRAME_BYTES};
 pub use ground_truth::SimGroundTruth;
 pub use health::{Health, ProcessState};
 pub use latent::{LatentEstimate, MAX_LATENT_DIMS};

@@ -1,6 +1,7 @@
 //! The real-time failsafes, through the real binaries on their own prefix: the planner
 //! killed (-9) and restarted mid-flight, the logger killed, and the Tello link path under
-//! packet loss and duplicates, ended by SIGINT to launch.sh.
+//! packet loss and duplicates with the camera as rendered frames through the real tracker,
+//! ended by SIGINT to launch.sh.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
@@ -158,7 +159,8 @@ budget_ms = 100
 }
 
 #[test]
-fn the_link_path_keeps_flying_through_loss_and_duplicates_and_sigint_lands_and_finishes_the_log() {
+fn the_real_drone_path_keeps_flying_through_loss_and_duplicates_and_sigint_lands_and_finishes_the_log(
+) {
     let tmp = TempDir::new("rt_link").unwrap();
     let domain = DomainGuard::new("rt_link");
     let prefix = domain.prefix().to_owned();
@@ -176,7 +178,7 @@ fn the_link_path_keeps_flying_through_loss_and_duplicates_and_sigint_lands_and_f
         &config,
         format!(
             r#"[launch]
-processes = ["logger", "sim_world", "mpc_planner", "tello_link"]
+processes = ["logger", "sim_world", "camera_tracker", "mpc_planner", "tello_link"]
 seed = 3
 
 [bus]
@@ -192,6 +194,10 @@ flush_period_s = 1.0
 
 [sim_world]
 duration_s = 120.0
+camera = "pixels"
+
+[camera_tracker]
+source = {{ kind = "shm" }}
 
 [sim_world.world]
 start_pos_m = [0.45, 0.0, 1.35]
@@ -271,6 +277,13 @@ path = "circle"
         rest.iter().any(|l| l == "sim_world link: the drone landed"),
         "land was not sent: {out}"
     );
+    // The camera path: rendered frames through shared memory into the real tracker.
+    let tracker = rest
+        .iter()
+        .find(|l| l.starts_with("camera_tracker:"))
+        .expect("camera_tracker counters");
+    let (frames, stable) = (field(tracker, "frames"), field(tracker, "stable"));
+    assert!(frames >= 150 && stable * 10 >= frames * 9, "{tracker}");
     let log = rest
         .iter()
         .find_map(|l| l.strip_prefix("log: "))

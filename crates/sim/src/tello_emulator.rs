@@ -201,15 +201,15 @@ impl TelloEmulator {
     /// Serves until `stop` is set; returns the counters.
     pub fn run(&mut self, stop: &AtomicBool) -> EmulatorStats {
         while !stop.load(Ordering::SeqCst) {
-            self.poll(|_| {});
+            self.poll(|_, _| {});
         }
         self.stats
     }
 
     /// One round: waits up to 2 ms for a datagram, answers it, then brings the physics up
-    /// to now, calling `on_frame` with every camera observation taken on the way (the
-    /// simulator's "link" mode publishes them).
-    pub fn poll(&mut self, on_frame: impl FnMut(&PayloadObservation)) {
+    /// to now, calling `on_frame` with every camera observation taken on the way and the
+    /// payload's position then (the simulator's "link" mode publishes or renders them).
+    pub fn poll(&mut self, on_frame: impl FnMut(&PayloadObservation, Option<&Vector3<f64>>)) {
         let mut buf = [0u8; MAX_DATAGRAM];
         match self.socket.recv_from(&mut buf) {
             Ok((n, from)) => self.on_datagram(&buf[..n], from),
@@ -235,12 +235,16 @@ impl TelloEmulator {
     }
 
     /// Physics, state packets, auto-land and due datagrams at `now`.
-    fn service(&mut self, now: Instant, on_frame: impl FnMut(&PayloadObservation)) {
+    fn service(
+        &mut self,
+        now: Instant,
+        on_frame: impl FnMut(&PayloadObservation, Option<&Vector3<f64>>),
+    ) {
         let dt = now.saturating_duration_since(self.last_physics);
         self.last_physics = now;
         if self.flight == Flight::Flying {
             let c = Vector3::new(self.rc[0], self.rc[1], self.rc[2]).map(|v| f64::from(v) / 100.0);
-            self.world.advance(c, dt.as_secs_f64(), on_frame);
+            self.world.advance_with(c, dt.as_secs_f64(), on_frame);
             self.motor_time += dt;
             if now.saturating_duration_since(self.last_command) > self.cfg.auto_land {
                 self.flight = Flight::Landed;

@@ -191,13 +191,25 @@ impl SimWorld {
         duration_s: f64,
         mut on_frame: impl FnMut(&PayloadObservation),
     ) {
+        self.advance_with(command, duration_s, |o, _| on_frame(o));
+    }
+
+    /// [`SimWorld::advance`], also giving each frame the payload's true position at the
+    /// frame time (`None` while an occlusion hides it), for rendering the camera's image.
+    pub fn advance_with(
+        &mut self,
+        command: Vector3<f64>,
+        duration_s: f64,
+        mut on_frame: impl FnMut(&PayloadObservation, Option<&Vector3<f64>>),
+    ) {
         self.command = command;
         let end_ns = self.time_ns + (duration_s * 1e9).round() as u64;
         let sub_ns = (self.params.substep_s * 1e9).round() as u64;
         while self.time_ns < end_ns {
             if self.time_ns >= self.next_frame_ns {
-                self.take_frame();
-                on_frame(&self.last_obs);
+                let hidden = self.take_frame();
+                let payload = self.drone.state().payload_pos_m;
+                on_frame(&self.last_obs, (!hidden).then_some(&payload));
                 self.next_frame_ns += self.frame_period_ns;
             }
             let dt_ns = sub_ns.min(end_ns - self.time_ns);
@@ -223,7 +235,8 @@ impl SimWorld {
         self.drone.set_wind(self.wind_mps);
     }
 
-    fn take_frame(&mut self) {
+    /// Takes a camera frame; returns whether an occlusion hid the payload.
+    fn take_frame(&mut self) -> bool {
         let truth = self.camera.project(&self.drone.state().payload_pos_m);
         let t_s = self.time_ns as f64 * 1e-9;
         let hidden = self
@@ -268,6 +281,7 @@ impl SimWorld {
         obs.header.stamp_ns = self.time_ns;
         self.last_obs = obs;
         self.frame_seq += 1;
+        hidden
     }
 
     /// The latest camera observation, for tick `step`.

@@ -24,7 +24,11 @@ fn main() {
     let rendered: Vec<Vec<u8>> = (0..frames)
         .map(|i| {
             let t = i as f64 / 30.0;
-            let p = Vector3::new(0.5 * (0.7 * t).sin(), 0.3 * (0.3 * t).cos(), 1.2 + 0.3 * t.cos());
+            let p = Vector3::new(
+                0.5 * (0.7 * t).sin(),
+                0.3 * (0.3 * t).cos(),
+                1.2 + 0.3 * t.cos(),
+            );
             renderer.render(&p).0.rgb.clone()
         })
         .collect();
@@ -39,7 +43,9 @@ fn main() {
     }
     times_ms.sort_by(f64::total_cmp);
     let q = |p: f64| times_ms[((p * (frames - 1) as f64).round() as usize).min(frames - 1)];
-    println!("camera tracker, 640×480 RGB8, one thread, {frames} frames ({found} with the payload)");
+    println!(
+        "camera tracker, 640×480 RGB8, one thread, {frames} frames ({found} with the payload)"
+    );
     println!("| stage            | p50 ms | p99 ms | max ms |");
     println!("|------------------|--------|--------|--------|");
     println!(

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod camera_out;
 mod collect;
 mod collect_quad;
 mod run;

@@ -5,6 +5,7 @@ use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use crate::camera_out::{CameraMode, CameraOut};
 use anyhow::{bail, Context};
 use nalgebra::Vector3;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
@@ -37,6 +38,10 @@ pub struct SimWorldConfig {
     /// The simulated drone, payload, camera and tracker.
     #[serde(default)]
     pub world: SimWorldParams,
+    /// "model" (observations from the tracker model) or "pixels" (rendered frames for a
+    /// real camera_tracker; real time only).
+    #[serde(default)]
+    pub camera: CameraMode,
     /// "link" mode (real time only): the drone is a Tello emulator on UDP, flown by a real
     /// `tello_link`, instead of taking `VelocityCommand`s from the bus.
     #[serde(default)]
@@ -135,19 +140,36 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     let mut stats = LoopStats::default();
     ports.health.report(&mut stats, ProcessState::Starting, 0)?;
     world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
+    let mut camera = CameraOut::new(cfg.camera, &cfg.world, seed, bus)?;
     let summary = match (clock.mode, &cfg.link) {
+        (ClockMode::Lockstep, _) if cfg.camera == CameraMode::Pixels => {
+            bail!("sim_world.camera = \"pixels\" runs in real time only ([clock] mode = \"realtime\")")
+        }
         (ClockMode::Lockstep, Some(_)) => {
             bail!("sim_world.link: the link mode runs in real time only ([clock] mode = \"realtime\")")
         }
         (ClockMode::Lockstep, None) => {
             lockstep(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?
         }
-        (ClockMode::Realtime, None) => {
-            realtime(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?
-        }
-        (ClockMode::Realtime, Some(link_cfg)) => {
-            link(cfg, link_cfg, clock, seed, &mut ports, &mut stats, shutdown)?
-        }
+        (ClockMode::Realtime, None) => realtime(
+            cfg,
+            clock,
+            &mut world,
+            &mut ports,
+            &mut camera,
+            &mut stats,
+            shutdown,
+        )?,
+        (ClockMode::Realtime, Some(link_cfg)) => link(
+            cfg,
+            link_cfg,
+            clock,
+            seed,
+            &mut ports,
+            &mut camera,
+            &mut stats,
+            shutdown,
+        )?,
     };
     ports
         .health
@@ -223,6 +245,7 @@ fn realtime(
     clock: &ClockConfig,
     world: &mut SimWorld,
     ports: &mut Ports,
+    camera: &mut CameraOut,
     stats: &mut LoopStats,
     shutdown: &Shutdown,
 ) -> anyhow::Result<Summary> {
@@ -261,18 +284,18 @@ fn realtime(
                 let step = |t_ns: u64| stamp(t_ns) / period_ns;
                 let mut send_error = None;
                 let observation = &mut ports.observation;
-                let mut on_frame = |frame: &PayloadObservation| {
+                let mut on_frame = |frame: &PayloadObservation, payload: Option<&Vector3<f64>>| {
                     let mut f = *frame;
                     f.header.step = step(f.frame_stamp_ns);
                     f.header.stamp_ns = stamp(f.frame_stamp_ns);
                     f.frame_stamp_ns = f.header.stamp_ns;
-                    if let Err(e) = observation.send(f) {
+                    if let Err(e) = camera.frame(observation, &f, payload) {
                         send_error = Some(e);
                     }
                 };
                 let t0 = world.time_ns();
                 if until_sim > t0 {
-                    world.advance(flying, (until_sim - t0) as f64 * 1e-9, &mut on_frame);
+                    world.advance_with(flying, (until_sim - t0) as f64 * 1e-9, &mut on_frame);
                 }
                 let t1 = world.time_ns();
                 if now_sim > t1 && !was_hovering {
@@ -284,7 +307,7 @@ fn realtime(
                     ports.truth.send(m)?;
                 }
                 if now_sim > t1 {
-                    world.advance(
+                    world.advance_with(
                         Vector3::zeros(),
                         (now_sim - t1) as f64 * 1e-9,
                         &mut on_frame,
@@ -300,7 +323,7 @@ fn realtime(
                 }
                 let hovering = watchdog.current(now).is_none();
                 if let Some(e) = send_error {
-                    return Err(e.into());
+                    return Err(e);
                 }
                 let t = world.time_ns();
                 if t >= next_telemetry_ns {
@@ -352,12 +375,14 @@ fn realtime(
 
 /// "link" mode: the drone is the Tello emulator, flown over UDP by `tello_link`; the camera
 /// observes the emulator's world. The flight time counts from take-off.
+#[allow(clippy::too_many_arguments)]
 fn link(
     cfg: &SimWorldConfig,
     link_cfg: &LinkModeConfig,
     clock: &ClockConfig,
     seed: u64,
     ports: &mut Ports,
+    camera: &mut CameraOut,
     stats: &mut LoopStats,
     shutdown: &Shutdown,
 ) -> anyhow::Result<Summary> {
@@ -385,7 +410,7 @@ fn link(
     while !shutdown.requested() {
         let started = Instant::now();
         frames.clear();
-        emulator.poll(|f| frames.push(*f));
+        emulator.poll(|f, p| frames.push((*f, p.copied())));
         let world = emulator.world();
         let t = world.time_ns();
         if !emulator.flying() {
@@ -394,19 +419,19 @@ fn link(
                 // Keep answering a moment: the link may retry `land` if its reply was lost.
                 let until = Instant::now() + Duration::from_secs(1);
                 while Instant::now() < until && !shutdown.requested() {
-                    emulator.poll(|_| {});
+                    emulator.poll(|_, _| {});
                 }
                 break;
             }
             continue;
         }
         let offset = *offset_ns.get_or_insert_with(|| runtime::monotonic_ns().saturating_sub(t));
-        for f in &frames {
+        for (f, payload) in &frames {
             let mut o = *f;
             o.header.stamp_ns = f.frame_stamp_ns + offset;
             o.header.step = o.header.stamp_ns / period_ns;
             o.frame_stamp_ns = o.header.stamp_ns;
-            ports.observation.send(o)?;
+            camera.frame(&mut ports.observation, &o, payload.as_ref())?;
         }
         if t >= next_truth_ns {
             let mut m = world.ground_truth((t + offset) / period_ns);
