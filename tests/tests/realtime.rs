@@ -214,6 +214,8 @@ drone = "127.0.0.1:{drone}"
 command_bind = "127.0.0.1:0"
 state_bind = "127.0.0.1:{state}"
 status_period_s = 0.5
+# The emulator takes off at once.
+takeoff_timeout_s = 1.0
 
 [mpc_planner]
 controller = "pid"

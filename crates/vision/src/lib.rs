@@ -9,6 +9,8 @@ mod hsv;
 mod morphology;
 mod source;
 mod tracker;
+#[cfg(feature = "v4l2")]
+mod v4l2;
 
 pub use components::{largest_component, Component, Components};
 pub use gate::{GateConfig, TrackGate, Tracked};
@@ -16,3 +18,5 @@ pub use hsv::{hsv_mask, HsvRange};
 pub use morphology::{erode_3x3, open_3x3};
 pub use source::{FrameSource, RawReplay, SourceError, VideoFrame, Y4mReplay};
 pub use tracker::{BlobTracker, Detection, TrackerConfig};
+#[cfg(feature = "v4l2")]
+pub use v4l2::V4l2Camera;

@@ -23,6 +23,17 @@ pub enum SourceConfig {
         /// The file, relative to the mission file.
         path: PathBuf,
     },
+    /// A V4L2 webcam, YUYV (needs the `v4l2` feature).
+    V4l2 {
+        /// The device.
+        device: PathBuf,
+        /// Frame width.
+        #[serde(default = "d_width")]
+        width: usize,
+        /// Frame height.
+        #[serde(default = "d_height")]
+        height: usize,
+    },
     /// Packed RGB8 frames with one capture time (ns) per line in `timestamps`.
     Raw {
         /// The frames, relative to the mission file.
@@ -53,13 +64,19 @@ pub struct TrackerProcessConfig {
 fn d_speed() -> f64 {
     1.0
 }
+fn d_width() -> usize {
+    640
+}
+fn d_height() -> usize {
+    480
+}
 
 impl TrackerProcessConfig {
     /// Reads and checks `[camera_tracker]`.
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
         let mut cfg: TrackerProcessConfig = mission.section("camera_tracker")?;
         match &mut cfg.source {
-            SourceConfig::Shm => {}
+            SourceConfig::Shm | SourceConfig::V4l2 { .. } => {}
             SourceConfig::Y4m { path } => *path = mission.resolve(path),
             SourceConfig::Raw {
                 path, timestamps, ..
@@ -187,6 +204,27 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
                 return Err(e);
             }
         }
+        #[cfg(feature = "v4l2")]
+        SourceConfig::V4l2 {
+            device,
+            width,
+            height,
+        } => {
+            let src =
+                vision::V4l2Camera::open(device, *width, *height).context("opening the camera")?;
+            // A live camera: frames are tracked as they come, never paced.
+            live(src, &mut out, shutdown)?;
+        }
+        #[cfg(not(feature = "v4l2"))]
+        SourceConfig::V4l2 {
+            device,
+            width,
+            height,
+        } => bail!(
+            "camera_tracker.source: {} at {width}×{height} needs V4L2 support; build with \
+             `cargo build --release -p camera_tracker --features v4l2`",
+            device.display()
+        ),
         SourceConfig::Y4m { path } => {
             let src = Y4mReplay::open(path).context("opening the replay")?;
             replay(src, cfg.replay_speed, &mut out, shutdown)?;
@@ -209,6 +247,26 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
         c.frames, c.stable, c.bad_frames
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Tracks a live source's frames as they arrive, stamped with their capture time.
+#[cfg(feature = "v4l2")]
+fn live(
+    mut src: impl FrameSource,
+    out: &mut Output,
+    shutdown: &runtime::Shutdown,
+) -> anyhow::Result<()> {
+    let mut frame = VideoFrame::default();
+    while !shutdown.requested() && src.next_frame(&mut frame)? {
+        out.frame(
+            frame.seq,
+            frame.stamp_ns,
+            frame.width,
+            frame.height,
+            &frame.rgb,
+        )?;
+    }
+    Ok(())
 }
 
 /// Plays a recorded source: frames are stamped on the monotonic clock as they are

@@ -7,7 +7,7 @@ use anyhow::{bail, Context};
 use runtime::{CommandWatchdog, HealthReporter, LoopStats, ProcessContext};
 use shared_types::topics::{DRONE_TELEMETRY, VELOCITY_COMMAND};
 use shared_types::{FlightState, LinkState, ProcessState};
-use tello_protocol::{Command, Event, Query, Reply, TelloClient};
+use tello_protocol::{Command, Event, Query, Reply, TelloClient, TelloState};
 
 use crate::config::LinkConfig;
 use crate::telemetry::from_state;
@@ -31,6 +31,88 @@ struct Counters {
     hovers: u64,
     /// Why the drone landed, if it did.
     landed: Option<&'static str>,
+}
+
+/// Waits up to `wait` for a state packet.
+fn first_state(
+    client: &mut TelloClient,
+    events: &mut Vec<Event>,
+    wait: Duration,
+    stop: impl Fn() -> bool,
+) -> Option<TelloState> {
+    let until = Instant::now() + wait;
+    while Instant::now() < until && !stop() {
+        events.clear();
+        client.poll(Instant::now(), events);
+        if let Some(s) = events.iter().find_map(|e| match e {
+            Event::State(s) => Some(*s),
+            _ => None,
+        }) {
+            return Some(s);
+        }
+        std::thread::sleep(POLL);
+    }
+    None
+}
+
+/// Height above the take-off point at which the state stream says the drone is airborne.
+const AIRBORNE_CM: i32 = 20;
+
+enum TakeOff {
+    Airborne,
+    Interrupted,
+}
+
+/// Sends `takeoff` and waits for its `ok` — or for the state stream to show the drone
+/// airborne, when the reply was lost. Re-sent (twice at most) only while the state says it is
+/// still on the ground, so a lost reply never makes it take off twice.
+fn take_off(
+    client: &mut TelloClient,
+    cfg: &LinkConfig,
+    events: &mut Vec<Event>,
+    stop: impl Fn() -> bool,
+) -> anyhow::Result<TakeOff> {
+    let timeout = Duration::from_secs_f64(cfg.takeoff_timeout_s);
+    let mut height_cm = 0;
+    for _ in 0..3 {
+        while !client.ready(Instant::now()) {
+            client.poll(Instant::now(), events);
+            std::thread::sleep(POLL);
+        }
+        client.send_with_timeout(Command::Takeoff, Instant::now(), timeout)?;
+        loop {
+            if stop() {
+                return Ok(TakeOff::Interrupted);
+            }
+            std::thread::sleep(POLL);
+            events.clear();
+            client.poll(Instant::now(), events);
+            let mut timed_out = false;
+            for e in events.iter() {
+                match e {
+                    Event::Answered {
+                        reply: Reply::Ok, ..
+                    } => return Ok(TakeOff::Airborne),
+                    Event::Answered { reply, .. } => bail!("take-off refused: {reply}"),
+                    Event::TimedOut { .. } => timed_out = true,
+                    Event::State(s) => height_cm = s.height_cm,
+                }
+            }
+            if height_cm >= AIRBORNE_CM {
+                tracing::warn!(
+                    "no reply to `takeoff`, but the drone reports {height_cm} cm: airborne"
+                );
+                return Ok(TakeOff::Airborne);
+            }
+            if timed_out {
+                break;
+            }
+        }
+    }
+    bail!(
+        "no answer to `takeoff` (3 tries of {} s) and the drone reports {height_cm} cm",
+        cfg.takeoff_timeout_s
+    )
 }
 
 /// Sends hover then `land`, retried every 0.25 s for up to 1.5 s (so the link exits within
@@ -81,15 +163,22 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
             cfg.reply_timeout_s
         ),
     }
-    let battery = client
-        .request(
-            Command::Read(Query::Battery),
-            cfg.handshake_attempts,
-            timeout,
-            &mut events,
-            stop,
-        )?
-        .and_then(|r| r.number());
+    // The battery from the state stream (10 Hz once in SDK mode), else by asking.
+    let battery = match first_state(&mut client, &mut events, Duration::from_secs(2), stop) {
+        Some(state) => Some(f64::from(state.battery_pct)),
+        None => client
+            .request(
+                Command::Read(Query::Battery),
+                cfg.handshake_attempts,
+                timeout,
+                &mut events,
+                stop,
+            )?
+            .and_then(|r| r.number()),
+    };
+    if shutdown.requested() {
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut flight = FlightState::Landed;
     if cfg.takeoff {
         match battery {
@@ -100,19 +189,13 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
             Some(_) => {}
             None => bail!("the drone did not report its battery: refusing to take off"),
         }
-        let takeoff = Duration::from_secs_f64(cfg.takeoff_timeout_s);
-        match client.request(Command::Takeoff, 1, takeoff, &mut events, stop)? {
-            _ if shutdown.requested() => {
+        match take_off(&mut client, cfg, &mut events, stop)? {
+            TakeOff::Airborne => flight = FlightState::Flying,
+            TakeOff::Interrupted => {
                 // Interrupted during take-off: it may be airborne, so land.
                 land(&mut client, &mut events)?;
                 return Ok(ExitCode::SUCCESS);
             }
-            Some(Reply::Ok) => flight = FlightState::Flying,
-            Some(r) => bail!("take-off refused: {r}"),
-            None => bail!(
-                "no answer to `takeoff` within {} s (the drone may be airborne: land it by hand)",
-                cfg.takeoff_timeout_s
-            ),
         }
     }
     tracing::info!(drone = %cfg.drone, ?battery, "link up");
