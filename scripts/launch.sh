@@ -159,19 +159,22 @@ done
 # drone — real or emulated — is still there), then the logger, so the log sees the others'
 # last words.
 stop() {
-    local pid=$1 waited=0
+    local pid=$1 name=$2 waited=0 t0
     alive "$pid" || return 0
+    t0=$(date +%s%3N)
     kill -INT "$pid" 2>/dev/null || true
-    while alive "$pid" && [ "$waited" -lt 100 ]; do sleep 0.05; waited=$((waited + 1)); done
+    while alive "$pid" && [ "$waited" -lt 150 ]; do sleep 0.02; waited=$((waited + 1)); done
     if alive "$pid"; then
-        echo "launch.sh: pid $pid ignored SIGINT for 5 s; killing it" >&2
+        echo "launch.sh: $name (pid $pid) ignored SIGINT for 3 s; killing it" >&2
         kill -KILL "$pid" 2>/dev/null || true
+    else
+        echo "launch.sh: stopped $name in $(( $(date +%s%3N) - t0 )) ms"
     fi
 }
 for (( i = ${#pids[@]} - 1; i > 0; i-- )); do
-    stop "${pids[$i]}"
+    stop "${pids[$i]}" "${names[$i]}"
 done
-stop "$logger_pid"
+stop "$logger_pid" logger
 
 failed=0
 for i in "${!pids[@]}"; do

@@ -6,5 +6,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
+# The webcam source is behind a feature (no camera here): it must still build and lint.
+cargo clippy -p camera_tracker --features v4l2 --quiet -- -D warnings
 cargo build --workspace --bins --quiet
 cargo nextest run --workspace "$@"

@@ -248,8 +248,30 @@ path = "circle"
     let took = interrupted.elapsed();
     let out = rest.join("\n");
     assert!(status.success(), "{out}");
-    // launch.sh stops the processes one after another, each within 2 s.
-    assert!(took < Duration::from_secs(8), "{took:?}\n{out}");
+    // launch.sh stops the processes one after another (the link first: it lands), each
+    // within 2 s of its SIGINT, and every one exits 0 (the status above).
+    let stops: Vec<(&str, u64)> = rest
+        .iter()
+        .filter_map(|l| l.strip_prefix("launch.sh: stopped "))
+        .filter_map(|l| {
+            let (name, ms) = l.split_once(" in ")?;
+            Some((name, ms.strip_suffix(" ms")?.parse().ok()?))
+        })
+        .collect();
+    let names: Vec<&str> = stops.iter().map(|s| s.0).collect();
+    assert_eq!(
+        names,
+        [
+            "tello_link",
+            "mpc_planner",
+            "camera_tracker",
+            "sim_world",
+            "logger"
+        ],
+        "{out}"
+    );
+    assert!(stops.iter().all(|s| s.1 <= 2000), "{stops:?}");
+    assert!(took < Duration::from_secs(10), "{took:?}\n{out}");
 
     let field = |line: &str, name: &str| -> u64 {
         let words: Vec<&str> = line.split([',', ':']).map(str::trim).collect();
