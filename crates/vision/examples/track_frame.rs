@@ -54,4 +54,10 @@ fn main() {
         q(0.99),
         times_ms[frames - 1]
     );
+    println!(
+        "BENCH track_frame p50_ms={:.3} p99_ms={:.3} max_ms={:.3}",
+        q(0.5),
+        q(0.99),
+        times_ms[frames - 1]
+    );
 }
