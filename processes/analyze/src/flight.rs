@@ -1,4 +1,4 @@
-//! [`FlightSummary`]: the figures of one flight log, computed from its messages.
+//! [`Flight`]: the time series of one flight log, and [`FlightSummary`], its figures.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -14,28 +14,54 @@ use shared_types::{
     VelocityCommand, Waypoints, WireMessage,
 };
 
-/// Figures of one flight.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FlightSummary {
-    /// Ticks with an observation.
-    pub ticks: usize,
-    /// Mean L2 distance in pixels between the payload and the current waypoint, over the
-    /// tracked ticks after the first waypoint was reached (`None` if it never was).
-    pub tracking_error_px: Option<f64>,
-    /// Ticks that count in the tracking error.
-    pub tracked_on_path: usize,
-    /// Ticks at which the payload was not tracked.
-    pub untracked: usize,
-    /// The last latent estimate (mean of dimension 0) and the true latent, if logged.
-    pub latent_final: Option<(f32, Option<f32>)>,
-    /// Seconds from the first estimate until the estimate stays within 0.25 of the truth.
-    pub latent_converged_s: Option<f64>,
-    /// Largest missed-deadline count any process reported.
-    pub missed_deadlines: u64,
-    /// The missed deadlines each process reported last (those with any).
+/// Distance from the truth within which the latent estimate counts as converged.
+pub const LATENT_TOLERANCE: f32 = 0.25;
+/// Path segments the tracking error is reported for (quarters of the waypoints).
+pub const SEGMENTS: usize = 4;
+/// Image size of the error metric.
+const IMAGE_PX: (f32, f32) = (640.0, 480.0);
+
+/// One control tick as flown.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tick {
+    /// Tick number.
+    pub step: u64,
+    /// Seconds since the first tick.
+    pub t_s: f64,
+    /// The observation the tick's command was planned from (the tick's own in lockstep).
+    pub obs: Option<PayloadObservation>,
+    /// The waypoints of the tick.
+    pub goal: Option<Waypoints>,
+}
+
+/// One latent estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatentPoint {
+    /// Seconds since the first estimate.
+    pub t_s: f64,
+    /// Mean of dimension 0.
+    pub mean: f32,
+    /// Standard deviation of dimension 0.
+    pub sigma: f32,
+    /// The true latent then, if the simulator logged it.
+    pub truth: Option<f32>,
+    /// Task epoch (changes at a pickup or dropoff).
+    pub epoch: u32,
+}
+
+/// Everything the figures and plots are computed from.
+#[derive(Debug, Clone, Default)]
+pub struct Flight {
+    /// Control ticks in order.
+    pub ticks: Vec<Tick>,
+    /// Latent estimates in order.
+    pub latents: Vec<LatentPoint>,
+    /// Plan times in ms.
+    pub plan_ms: Vec<f64>,
+    /// The last missed-deadline count each process reported.
     pub missed_by_process: BTreeMap<String, u64>,
-    /// Plan time p50 and p99 in ms.
-    pub plan_ms: Option<(f64, f64)>,
+    /// Ticks at which the true payload was outside the image.
+    pub out_of_frame: usize,
 }
 
 fn decode<T: WireMessage>(data: &[u8], path: &Path) -> anyhow::Result<T> {
@@ -48,19 +74,21 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((q * (sorted.len() - 1) as f64).round() as usize).min(sorted.len() - 1)]
 }
 
-impl FlightSummary {
-    /// Reads `path` and computes the figures.
+fn tracked(o: &PayloadObservation) -> bool {
+    matches!(o.track(), Some(TrackState::Stable | TrackState::Held))
+}
+
+impl Flight {
+    /// Reads the flight from `path`.
     pub fn from_log(path: &Path) -> anyhow::Result<Self> {
         let mut obs: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
         let mut frames: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
         // Tick → camera frame the command of that tick was planned from.
         let mut planned_from: BTreeMap<u64, u64> = BTreeMap::new();
         let mut goals: BTreeMap<u64, Waypoints> = BTreeMap::new();
-        let mut latents: Vec<LatentEstimate> = Vec::new();
+        let mut latents: Vec<(LatentEstimate, Option<f32>)> = Vec::new();
         let mut truth: Option<SimGroundTruth> = None;
-        let mut plan_ms = Vec::new();
-        let mut missed = 0u64;
-        let mut missed_by_process = BTreeMap::new();
+        let mut flight = Flight::default();
         let mut error: Option<anyhow::Error> = None;
         flight_log::read_log(path, |m| {
             if error.is_some() {
@@ -81,18 +109,31 @@ impl FlightSummary {
                         let w: Waypoints = decode(m.data, path)?;
                         goals.insert(w.header.step, w);
                     }
-                    t if t == LATENT_ESTIMATE.info.name => latents.push(decode(m.data, path)?),
-                    t if t == SIM_GROUND_TRUTH.info.name => truth = Some(decode(m.data, path)?),
+                    t if t == LATENT_ESTIMATE.info.name => {
+                        let z = truth.filter(|t| t.latent_dims > 0).map(|t| t.latent[0]);
+                        latents.push((decode(m.data, path)?, z));
+                    }
+                    t if t == SIM_GROUND_TRUTH.info.name => {
+                        let g: SimGroundTruth = decode(m.data, path)?;
+                        if !(g.payload_u_px.is_finite() && g.payload_v_px.is_finite()) {
+                            flight.out_of_frame += 1;
+                        }
+                        truth = Some(g);
+                    }
                     t if t == PLAN_DIAGNOSTICS.info.name => {
                         let d: PlanDiagnostics = decode(m.data, path)?;
-                        plan_ms.push(f64::from(d.plan_time_ms));
+                        flight.plan_ms.push(f64::from(d.plan_time_ms));
                     }
                     t if t == HEALTH.info.name => {
                         let h: Health = decode(m.data, path)?;
-                        missed = missed.max(h.missed_deadlines);
                         if h.missed_deadlines > 0 {
-                            missed_by_process
-                                .insert(h.process.as_str().to_owned(), h.missed_deadlines);
+                            let name = match h.process.as_str() {
+                                "" => "unnamed",
+                                n => n,
+                            };
+                            flight
+                                .missed_by_process
+                                .insert(name.to_owned(), h.missed_deadlines);
                         }
                     }
                     _ => {}
@@ -106,56 +147,213 @@ impl FlightSummary {
         if let Some(e) = error {
             return Err(e);
         }
-        let mut errors = Vec::new();
-        let mut untracked = 0;
         // A tick's observation is the one its command was planned from (in real time the
         // camera sends several per tick); the tick's own otherwise.
-        let tick_obs: BTreeMap<u64, PayloadObservation> = if planned_from.is_empty() {
-            obs
+        let steps: Vec<u64> = if planned_from.is_empty() {
+            obs.keys().copied().collect()
         } else {
-            planned_from
-                .iter()
-                .filter_map(|(&k, seq)| frames.get(seq).map(|o| (k, *o)))
-                .collect()
+            planned_from.keys().copied().collect()
         };
-        for (k, o) in &tick_obs {
-            let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held));
-            if !tracked {
-                untracked += 1;
-                continue;
-            }
-            if let Some(w) = goals.get(k).filter(|w| w.started == 1 && w.count > 0) {
-                errors.push(f64::from(o.u_px - w.u_px[0]).hypot(f64::from(o.v_px - w.v_px[0])));
-            }
+        let first = steps.first().copied().unwrap_or(0);
+        let period_s = 0.25;
+        for k in steps {
+            let o = match planned_from.get(&k) {
+                Some(seq) => frames.get(seq).copied(),
+                None => obs.get(&k).copied(),
+            };
+            flight.ticks.push(Tick {
+                step: k,
+                t_s: (k - first) as f64 * period_s,
+                obs: o,
+                goal: goals.get(&k).copied(),
+            });
         }
-        let true_z = truth.filter(|t| t.latent_dims > 0).map(|t| t.latent[0]);
-        let latent_final = latents.last().map(|l| (l.mean[0], true_z));
-        let latent_converged_s = true_z.and_then(|z| {
-            let first = latents.first()?.header.stamp_ns;
-            // The last time the estimate was outside 0.25 of the truth; converged after it.
-            let last_out = latents.iter().rposition(|l| (l.mean[0] - z).abs() > 0.25);
-            match last_out {
-                None => Some(0.0),
-                Some(i) if i + 1 < latents.len() => {
-                    Some((latents[i + 1].header.stamp_ns.saturating_sub(first)) as f64 * 1e-9)
+        let t0 = latents.first().map_or(0, |l| l.0.header.stamp_ns);
+        flight.latents = latents
+            .iter()
+            .map(|(l, z)| LatentPoint {
+                t_s: l.header.stamp_ns.saturating_sub(t0) as f64 * 1e-9,
+                mean: l.mean[0],
+                sigma: l.sigma[0],
+                truth: *z,
+                epoch: l.task_epoch,
+            })
+            .collect();
+        flight.plan_ms.sort_by(f64::total_cmp);
+        Ok(flight)
+    }
+
+    /// Pixel error of each tick on the path: (tick, segment, error).
+    pub fn errors(&self) -> Vec<(u64, usize, f64)> {
+        self.ticks
+            .iter()
+            .filter_map(|t| {
+                let (o, w) = (t.obs?, t.goal?);
+                if !(tracked(&o) && w.started == 1 && w.count > 0) {
+                    return None;
                 }
-                Some(_) => None,
-            }
-        });
-        plan_ms.sort_by(f64::total_cmp);
-        Ok(Self {
-            ticks: tick_obs.len(),
-            tracking_error_px: (!errors.is_empty())
-                .then(|| errors.iter().sum::<f64>() / errors.len() as f64),
+                let points = (w.path_points as usize).max(1);
+                let seg = (w.index as usize * SEGMENTS / points).min(SEGMENTS - 1);
+                let e = f64::from(o.u_px - w.u_px[0]).hypot(f64::from(o.v_px - w.v_px[0]));
+                Some((t.step, seg, e))
+            })
+            .collect()
+    }
+}
+
+/// Why a flight counts as failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Failure {
+    /// The first waypoint was never reached (tracking never started).
+    NeverStarted,
+    /// The path's last waypoint was never reached.
+    NeverFinished,
+    /// The payload left the camera's image.
+    LeftFrame,
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Failure::NeverStarted => "first waypoint never reached",
+            Failure::NeverFinished => "last waypoint never reached",
+            Failure::LeftFrame => "payload left the frame",
+        })
+    }
+}
+
+/// Figures of one flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightSummary {
+    /// Control ticks.
+    pub ticks: usize,
+    /// Mean L2 distance in pixels between the payload and the current waypoint, over the
+    /// tracked ticks after the first waypoint was reached (`None` if it never was).
+    pub tracking_error_px: Option<f64>,
+    /// The same per quarter of the path's waypoints.
+    pub segment_error_px: [Option<f64>; SEGMENTS],
+    /// Ticks that count in the tracking error.
+    pub tracked_on_path: usize,
+    /// Ticks at which the payload was not tracked.
+    pub untracked: usize,
+    /// What went wrong, if anything.
+    pub failures: Vec<Failure>,
+    /// The last latent estimate (mean of dimension 0) and the true latent, if logged.
+    pub latent_final: Option<(f32, Option<f32>)>,
+    /// Seconds from the first estimate (of the last task epoch) until the estimate stays
+    /// within [`LATENT_TOLERANCE`] of the truth.
+    pub latent_converged_s: Option<f64>,
+    /// Largest missed-deadline count any process reported.
+    pub missed_deadlines: u64,
+    /// The missed deadlines each process reported last (those with any).
+    pub missed_by_process: BTreeMap<String, u64>,
+    /// Plan time p50 and p99 in ms.
+    pub plan_ms: Option<(f64, f64)>,
+}
+
+/// Seconds from the start of `points` until the estimate stays within tolerance.
+pub fn convergence_s(points: &[LatentPoint]) -> Option<f64> {
+    let first = points.first()?;
+    let z = points.last()?.truth?;
+    let last_out = points
+        .iter()
+        .rposition(|l| (l.mean - l.truth.unwrap_or(z)).abs() > LATENT_TOLERANCE);
+    match last_out {
+        None => Some(0.0),
+        Some(i) if i + 1 < points.len() => Some(points[i + 1].t_s - first.t_s),
+        Some(_) => None,
+    }
+}
+
+impl FlightSummary {
+    /// The figures of `flight`.
+    pub fn of(flight: &Flight) -> Self {
+        let errors = flight.errors();
+        let mean = |v: &mut dyn Iterator<Item = f64>| {
+            let (n, s) = v.fold((0usize, 0.0), |(n, s), e| (n + 1, s + e));
+            (n > 0).then(|| s / n as f64)
+        };
+        let mut segment_error_px = [None; SEGMENTS];
+        for (i, seg) in segment_error_px.iter_mut().enumerate() {
+            *seg = mean(&mut errors.iter().filter(|e| e.1 == i).map(|e| e.2));
+        }
+        let untracked = flight
+            .ticks
+            .iter()
+            .filter(|t| !t.obs.is_some_and(|o| tracked(&o)))
+            .count();
+        let mut failures = Vec::new();
+        let goals: Vec<&Waypoints> = flight
+            .ticks
+            .iter()
+            .filter_map(|t| t.goal.as_ref())
+            .collect();
+        if !goals.iter().any(|w| w.started == 1) {
+            failures.push(Failure::NeverStarted);
+        } else if !goals
+            .iter()
+            .any(|w| w.path_points > 0 && w.index + 1 >= w.path_points)
+        {
+            failures.push(Failure::NeverFinished);
+        }
+        let left_frame = flight.out_of_frame > 0
+            || flight.ticks.iter().any(|t| {
+                t.obs.is_some_and(|o| {
+                    tracked(&o)
+                        && !(0.0..IMAGE_PX.0).contains(&o.u_px)
+                        && !(0.0..IMAGE_PX.1).contains(&o.v_px)
+                })
+            });
+        if left_frame {
+            failures.push(Failure::LeftFrame);
+        }
+        // Convergence counts within the last task epoch (a pickup or dropoff restarts it).
+        let epoch = flight.latents.last().map_or(0, |l| l.epoch);
+        let since = flight
+            .latents
+            .iter()
+            .position(|l| l.epoch == epoch)
+            .unwrap_or(0);
+        let p = &flight.plan_ms;
+        Self {
+            ticks: flight.ticks.len(),
+            tracking_error_px: mean(&mut errors.iter().map(|e| e.2)),
+            segment_error_px,
             tracked_on_path: errors.len(),
             untracked,
-            latent_final,
-            latent_converged_s,
-            missed_deadlines: missed,
-            missed_by_process,
-            plan_ms: (!plan_ms.is_empty())
-                .then(|| (percentile(&plan_ms, 0.5), percentile(&plan_ms, 0.99))),
-        })
+            failures,
+            latent_final: flight.latents.last().map(|l| (l.mean, l.truth)),
+            latent_converged_s: convergence_s(&flight.latents[since..]),
+            missed_deadlines: flight
+                .missed_by_process
+                .values()
+                .copied()
+                .max()
+                .unwrap_or(0),
+            missed_by_process: flight.missed_by_process.clone(),
+            plan_ms: (!p.is_empty()).then(|| (percentile(p, 0.5), percentile(p, 0.99))),
+        }
+    }
+
+    /// The figures as one JSON object (for scripts that aggregate many flights).
+    pub fn to_json(&self, log: &Path) -> String {
+        let num = |v: Option<f64>| v.map_or("null".to_owned(), |x| format!("{x:.4}"));
+        let segs: Vec<String> = self.segment_error_px.iter().map(|s| num(*s)).collect();
+        let fails: Vec<String> = self.failures.iter().map(|f| format!("\"{f}\"")).collect();
+        format!(
+            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{}}}",
+            log.display().to_string(),
+            self.ticks,
+            num(self.tracking_error_px),
+            segs.join(","),
+            fails.join(","),
+            num(self.latent_final.map(|l| f64::from(l.0))),
+            num(self.latent_final.and_then(|l| l.1).map(f64::from)),
+            num(self.latent_converged_s),
+            self.missed_deadlines,
+            num(self.plan_ms.map(|p| p.0)),
+            num(self.plan_ms.map(|p| p.1)),
+        )
     }
 }
 
@@ -167,15 +365,29 @@ impl fmt::Display for FlightSummary {
             self.ticks, self.untracked
         )?;
         match self.tracking_error_px {
-            Some(e) => writeln!(
-                f,
-                "tracking error:   {e:.1} px mean over {} ticks on the path",
-                self.tracked_on_path
-            )?,
+            Some(e) => {
+                writeln!(
+                    f,
+                    "tracking error:   {e:.1} px mean over {} ticks on the path",
+                    self.tracked_on_path
+                )?;
+                let segs: Vec<String> = self
+                    .segment_error_px
+                    .iter()
+                    .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
+                    .collect();
+                writeln!(f, "per quarter:      {} px", segs.join(" / "))?;
+            }
             None => writeln!(
                 f,
                 "tracking error:   - (the first waypoint was never reached)"
             )?,
+        }
+        if self.failures.is_empty() {
+            writeln!(f, "failures:         none")?;
+        } else {
+            let each: Vec<String> = self.failures.iter().map(|x| x.to_string()).collect();
+            writeln!(f, "failures:         {}", each.join(", "))?;
         }
         match self.latent_final {
             Some((z, Some(t))) => writeln!(f, "latent:           {z:.2} at the end, truth {t:.2}")?,
@@ -185,7 +397,7 @@ impl fmt::Display for FlightSummary {
         match self.latent_converged_s {
             Some(s) => writeln!(
                 f,
-                "latent converged: within 0.25 of the truth after {s:.1} s"
+                "latent converged: within {LATENT_TOLERANCE} of the truth after {s:.1} s"
             )?,
             None if self.latent_final.is_some_and(|l| l.1.is_some()) => {
                 writeln!(f, "latent converged: no")?

@@ -1,5 +1,7 @@
-//! `analyze`: post-flight figures of one or more logs — tracking error against the waypoints,
-//! latent estimate against the truth and its convergence time, missed deadlines, plan times.
+//! `analyze`: post-flight figures of one or more logs — tracking error against the waypoints
+//! (whole path and per quarter), failures (never started or finished, payload out of frame),
+//! latent estimate against the truth and its convergence time, missed deadlines, plan times;
+//! optionally the flight's PNG plots and one JSON line per log for scripts.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,6 +9,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod flight;
+mod plots;
 
 #[derive(Debug, Parser)]
 #[command(about = "Analyse latent-flight logs")]
@@ -14,15 +17,36 @@ struct Cli {
     /// Log files.
     #[arg(required = true)]
     logs: Vec<PathBuf>,
+    /// Write each log's plots (path, latent, plan time) into this directory.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Print one JSON object per log instead of the text summary.
+    #[arg(long)]
+    json: bool,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         for log in &cli.logs {
-            let s = flight::FlightSummary::from_log(log)?;
-            println!("{}:", log.display());
-            print!("{s}");
+            let f = flight::Flight::from_log(log)?;
+            let s = flight::FlightSummary::of(&f);
+            if cli.json {
+                println!("{}", s.to_json(log));
+            } else {
+                println!("{}:", log.display());
+                print!("{s}");
+            }
+            if let Some(dir) = &cli.plots {
+                let stem = log
+                    .file_stem()
+                    .map_or("flight".into(), |s| s.to_string_lossy().into_owned());
+                for p in plots::write(&f, dir, &stem)? {
+                    if !cli.json {
+                        println!("plot:             {}", p.display());
+                    }
+                }
+            }
         }
         Ok(ExitCode::SUCCESS)
     })

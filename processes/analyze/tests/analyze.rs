@@ -43,6 +43,8 @@ fn the_figures_of_a_known_flight() {
         let mut w = Waypoints {
             count: 1,
             started: u8::from(k >= 5),
+            index: k as u32,
+            path_points: 20,
             ..Default::default()
         };
         w.u_px[0] = 100.0;
@@ -105,6 +107,31 @@ fn the_figures_of_a_known_flight() {
     );
     assert!(text.contains("missed deadlines: 2"), "{text}");
     assert!(text.contains("p50 10.0 ms, p99 90.0 ms"), "{text}");
+    // Waypoints 5..20 of a 20-point path flown: the first quarter (0..5) never.
+    assert!(
+        text.contains("per quarter:      - / 5.0 / 5.0 / 5.0 px"),
+        "{text}"
+    );
+    assert!(text.contains("failures:         none"), "{text}");
+
+    // JSON for scripts, and the plots.
+    let plots = dir.path().join("plots");
+    let out = Command::new(env!("CARGO_BIN_EXE_analyze"))
+        .arg(&path)
+        .arg("--json")
+        .arg("--plots")
+        .arg(&plots)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["tracking_error_px"], 5.0);
+    assert_eq!(json["latent_converged_s"], 2.0);
+    assert_eq!(json["failures"], serde_json::json!([]));
+    for name in ["f-path.png", "f-latent.png", "f-plan-time.png"] {
+        let png = std::fs::read(plots.join(name)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{name}");
+    }
 
     let bad = dir.path().join("bad.mcap");
     std::fs::write(&bad, "x").unwrap();
