@@ -297,3 +297,35 @@ fn a_blob_lost_for_3_s_means_hover_and_no_latent_update_then_recovery() {
         "tracking error after the recovery {mean:.1} px"
     );
 }
+
+#[test]
+fn a_fast_lockstep_flight_loses_nothing_in_the_log() {
+    // PID plans in microseconds: sim_world flies 40 ticks and exits within milliseconds,
+    // before the logger may have read its last messages (iceoryx2 reclaims a departed
+    // publisher's samples). The processes linger so that nothing is lost.
+    let tmp = TempDir::new("fast").unwrap();
+    let d = DomainGuard::new("fast");
+    let iox = workspace_root().join("config/iceoryx2.toml");
+    let cfg = tmp.path().join("fast.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[launch]\nprocesses = [\"logger\", \"mpc_planner\", \"sim_world\"]\nseed = 2\n\n\
+             [bus]\nprefix = \"{}\"\niceoryx2_config = \"{}\"\n\n[clock]\nmode = \"lockstep\"\n\n\
+             [logger]\ndir = \"logs\"\nflush_period_s = 1.0\n\n[sim_world]\nduration_s = 10.0\n\n\
+             [mpc_planner]\ncontroller = \"pid\"\npath = \"circle\"\n",
+            d.prefix(),
+            iox.display()
+        ),
+    )
+    .unwrap();
+    let (_, summary) = fly(&cfg);
+    for topic in [
+        "latent_flight/payload_observation",
+        "latent_flight/drone_telemetry",
+        "latent_flight/sim_ground_truth",
+        "latent_flight/velocity_command",
+    ] {
+        assert_eq!(summary.count(topic), 40, "{topic}: {summary}");
+    }
+}

@@ -42,7 +42,7 @@ pub use frames::{FramePublisher, FrameSubscriber};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};
 pub use logging::init_logging;
 pub use loop_stats::{LoopStats, TimingSummary};
-pub use publisher::Publisher;
+pub use publisher::{linger, Publisher, LINGER};
 pub use sequence::{SequenceCheck, SequenceTracker};
 pub use shutdown::Shutdown;
 pub use subscriber::{Subscriber, SubscriberStats};

@@ -111,3 +111,14 @@ impl<T: WireMessage> Publisher<T> {
         Ok(seq)
     }
 }
+
+/// How long a process keeps its publishers after its last message.
+pub const LINGER: std::time::Duration = std::time::Duration::from_millis(250);
+
+/// Waits [`LINGER`] before a process drops its publishers. iceoryx2 reclaims the samples of
+/// a publisher that has gone away, so a subscriber (the logger) that has not yet read the
+/// last messages would lose them; a lockstep simulator can finish its flight and exit within
+/// milliseconds of its last tick.
+pub fn linger() {
+    std::thread::sleep(LINGER);
+}

@@ -210,6 +210,8 @@ pub enum Failure {
     NeverFinished,
     /// The payload left the camera's image.
     LeftFrame,
+    /// The log holds no observation for any tick: nothing to score.
+    NoObservations,
 }
 
 impl fmt::Display for Failure {
@@ -218,6 +220,7 @@ impl fmt::Display for Failure {
             Failure::NeverStarted => "first waypoint never reached",
             Failure::NeverFinished => "last waypoint never reached",
             Failure::LeftFrame => "payload left the frame",
+            Failure::NoObservations => "no observations logged",
         })
     }
 }
@@ -283,6 +286,9 @@ impl FlightSummary {
             .filter(|t| !t.obs.is_some_and(|o| tracked(&o)))
             .count();
         let mut failures = Vec::new();
+        if !flight.ticks.iter().any(|t| t.obs.is_some()) {
+            failures.push(Failure::NoObservations);
+        }
         let goals: Vec<&Waypoints> = flight
             .ticks
             .iter()

@@ -246,6 +246,7 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
         "camera_tracker: {} frames, {} stable, {} bad frames",
         c.frames, c.stable, c.bad_frames
     );
+    runtime::linger();
     Ok(ExitCode::SUCCESS)
 }
 

@@ -264,6 +264,7 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
         )?,
     };
     let _ = health.report(&mut stats, ProcessState::Stopping, k);
+    runtime::linger();
     Ok(ExitCode::SUCCESS)
 }
 

@@ -380,6 +380,7 @@ pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode
         )?,
     };
     let _ = health.report(&mut stats, ProcessState::Stopping, k);
+    runtime::linger();
     Ok(ExitCode::SUCCESS)
 }
 

@@ -178,6 +178,8 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
         "sim_world: {} ticks, {} missed command deadlines, {} stale commands",
         summary.ticks, summary.missed, summary.stale
     );
+    // The logger reads the last ticks while the publishers still exist.
+    runtime::linger();
     Ok(ExitCode::SUCCESS)
 }
 

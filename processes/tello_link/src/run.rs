@@ -312,5 +312,6 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         counters.hovers,
         counters.landed.unwrap_or("no")
     );
+    runtime::linger();
     Ok(ExitCode::SUCCESS)
 }
