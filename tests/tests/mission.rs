@@ -329,3 +329,58 @@ fn a_fast_lockstep_flight_loses_nothing_in_the_log() {
         assert_eq!(summary.count(topic), 40, "{topic}: {summary}");
     }
 }
+
+#[test]
+fn payload_events_change_the_world_at_their_tick_and_are_announced_first() {
+    let tmp = TempDir::new("events").unwrap();
+    let d = DomainGuard::new("events");
+    let iox = workspace_root().join("config/iceoryx2.toml");
+    let cfg = tmp.path().join("events.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[launch]\nprocesses = [\"logger\", \"mpc_planner\", \"sim_world\"]\nseed = 2\n\n\
+             [bus]\nprefix = \"{}\"\niceoryx2_config = \"{}\"\n\n[clock]\nmode = \"lockstep\"\n\n\
+             [logger]\ndir = \"logs\"\nflush_period_s = 1.0\n\n[sim_world]\nduration_s = 6.0\n\n\
+             [[sim_world.payload_events]]\nat_s = 2.0\nkind = \"pickup\"\nstring_length_m = 0.3\n\
+             payload_mass_kg = 0.02\nlatent = [1.0]\n\n\
+             [[sim_world.payload_events]]\nat_s = 4.1\nkind = \"dropoff\"\nlatent = [-2.0]\n\n\
+             [sim_world.world]\nlatent = [-2.0]\n\n[sim_world.world.drone]\nstring_length_m = 0.0\n\
+             payload_mass_kg = 0.0\n\n[mpc_planner]\ncontroller = \"pid\"\npath = \"hover\"\n",
+            d.prefix(),
+            iox.display()
+        ),
+    )
+    .unwrap();
+    let (msgs, _) = fly(&cfg);
+    let events: Vec<(u64, u64, u64)> = msgs
+        .iter()
+        .filter(|(t, _)| t == "latent_flight/task_event")
+        .map(|(_, v)| {
+            (
+                v["header"]["step"].as_u64().unwrap(),
+                v["kind"].as_u64().unwrap(),
+                v["task_epoch"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    // 2.0 s = tick 8; 4.1 s → the first tick from then, 17.
+    assert_eq!(events, [(8, 2, 1), (17, 3, 2)]);
+    let truth: BTreeMap<u64, (u64, f64)> = msgs
+        .iter()
+        .filter(|(t, _)| t == "latent_flight/sim_ground_truth")
+        .map(|(_, v)| {
+            (
+                v["header"]["step"].as_u64().unwrap(),
+                (
+                    v["payload_attached"].as_u64().unwrap(),
+                    v["latent"][0].as_f64().unwrap(),
+                ),
+            )
+        })
+        .collect();
+    assert_eq!(truth[&7], (0, -2.0));
+    assert_eq!(truth[&8], (1, 1.0), "the change is in tick 8's truth");
+    assert_eq!(truth[&16], (1, 1.0));
+    assert_eq!(truth[&17], (0, -2.0));
+}

@@ -269,6 +269,26 @@ impl PayloadDrone {
         })
     }
 
+    /// Picks up (`string_length_m`, `payload_mass_kg` > 0) or drops off (either 0) the
+    /// payload mid-flight. A picked-up payload starts hanging straight below the drone, moving
+    /// with it; the drone's velocity loop is not told (its integrator catches up, as on the
+    /// real drone).
+    pub fn set_payload(
+        &mut self,
+        string_length_m: f64,
+        payload_mass_kg: f64,
+    ) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        params.string_length_m = string_length_m;
+        params.payload_mass_kg = payload_mass_kg;
+        params.validate()?;
+        self.params = params;
+        let s = &mut self.state;
+        s.payload_pos_m = s.drone_pos_m - Vector3::z() * self.params.string_length_m.max(0.0);
+        s.payload_vel_mps = s.drone_vel_mps;
+        Ok(())
+    }
+
     /// Holds the drone still (a fixed pivot) or lets it fly.
     pub fn set_mode(&mut self, mode: DroneMode) {
         self.mode = mode;

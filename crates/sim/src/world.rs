@@ -178,6 +178,27 @@ impl SimWorld {
         &self.camera
     }
 
+    /// Picks up or drops off the payload now (see [`PayloadDrone::set_payload`]); `latent` is
+    /// the new task's label, reported as the truth from now on.
+    pub fn set_payload(
+        &mut self,
+        string_length_m: f64,
+        payload_mass_kg: f64,
+        latent: Vec<f32>,
+    ) -> Result<(), WorldError> {
+        if latent.len() > shared_types::MAX_LATENT_DIMS {
+            return Err(WorldError::World(format!(
+                "latent has {} dimensions; at most {}",
+                latent.len(),
+                shared_types::MAX_LATENT_DIMS
+            )));
+        }
+        self.drone.set_payload(string_length_m, payload_mass_kg)?;
+        self.params.drone = self.drone.params().clone();
+        self.params.latent = latent;
+        Ok(())
+    }
+
     /// Simulated time.
     pub fn time_ns(&self) -> u64 {
         self.time_ns

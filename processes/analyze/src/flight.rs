@@ -246,12 +246,30 @@ pub struct FlightSummary {
     /// Seconds from the first estimate (of the last task epoch) until the estimate stays
     /// within [`LATENT_TOLERANCE`] of the truth.
     pub latent_converged_s: Option<f64>,
+    /// Per task epoch (a pickup or dropoff starts one): epoch, its true latent, the last
+    /// estimate in it, and the seconds from its first estimate to convergence.
+    pub epochs: Vec<EpochFigures>,
     /// Largest missed-deadline count any process reported.
     pub missed_deadlines: u64,
     /// The missed deadlines each process reported last (those with any).
     pub missed_by_process: BTreeMap<String, u64>,
     /// Plan time p50 and p99 in ms.
     pub plan_ms: Option<(f64, f64)>,
+}
+
+/// The latent figures of one task epoch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpochFigures {
+    /// The epoch.
+    pub epoch: u32,
+    /// Its true latent (dimension 0), if logged.
+    pub truth: Option<f32>,
+    /// The last estimate in it.
+    pub last: f32,
+    /// Seconds from its first estimate to convergence (`None`: not converged).
+    pub converged_s: Option<f64>,
+    /// Its duration in seconds.
+    pub duration_s: f64,
 }
 
 /// Seconds from the start of `points` until the estimate stays within tolerance.
@@ -320,6 +338,24 @@ impl FlightSummary {
             .iter()
             .position(|l| l.epoch == epoch)
             .unwrap_or(0);
+        let mut epochs = Vec::new();
+        let mut i = 0;
+        let l = &flight.latents;
+        while i < l.len() {
+            let j = l[i..]
+                .iter()
+                .position(|p| p.epoch != l[i].epoch)
+                .map_or(l.len(), |n| i + n);
+            let part = &l[i..j];
+            epochs.push(EpochFigures {
+                epoch: l[i].epoch,
+                truth: part.last().and_then(|p| p.truth),
+                last: part.last().map_or(f32::NAN, |p| p.mean),
+                converged_s: convergence_s(part),
+                duration_s: part.last().map_or(0.0, |p| p.t_s) - l[i].t_s,
+            });
+            i = j;
+        }
         let p = &flight.plan_ms;
         Self {
             ticks: flight.ticks.len(),
@@ -330,6 +366,7 @@ impl FlightSummary {
             failures,
             latent_final: flight.latents.last().map(|l| (l.mean, l.truth)),
             latent_converged_s: convergence_s(&flight.latents[since..]),
+            epochs,
             missed_deadlines: flight
                 .missed_by_process
                 .values()
@@ -409,6 +446,19 @@ impl fmt::Display for FlightSummary {
                 writeln!(f, "latent converged: no")?
             }
             None => {}
+        }
+        if self.epochs.len() > 1 {
+            for e in &self.epochs {
+                let truth = e.truth.map_or("-".to_owned(), |z| format!("{z:.2}"));
+                let conv = e.converged_s.map_or("not converged".to_owned(), |s| {
+                    format!("converged after {s:.1} s")
+                });
+                writeln!(
+                    f,
+                    "  task epoch {}:   {:.1} s, truth {truth}, last {:.2}, {conv}",
+                    e.epoch, e.duration_s, e.last
+                )?;
+            }
         }
         write!(f, "missed deadlines: {}", self.missed_deadlines)?;
         if !self.missed_by_process.is_empty() {

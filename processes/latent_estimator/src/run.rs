@@ -48,6 +48,11 @@ pub struct EstimatorConfig {
     /// Real time: wall-clock time per tick for inference steps (as many as fit).
     #[serde(default = "default_budget_ms")]
     pub budget_ms: u64,
+    /// Ticks after a pickup or dropoff whose transitions are left out: the jolt of the
+    /// change itself (the drone's velocity loop catching the new weight) is not the new
+    /// task's dynamics.
+    #[serde(default = "default_settle_ticks")]
+    pub settle_ticks: u64,
 }
 
 fn default_window() -> usize {
@@ -67,6 +72,9 @@ fn default_beta() -> f32 {
 }
 fn default_budget_ms() -> u64 {
     60
+}
+fn default_settle_ticks() -> u64 {
+    4
 }
 
 impl EstimatorConfig {
@@ -101,6 +109,8 @@ struct Estimator<'a> {
     /// Recent observations by camera frame (normalised; `None`: untracked).
     frames: BTreeMap<u64, Option<[f32; 3]>>,
     epoch: u32,
+    /// Commands before this tick are left out (the settling after a task change).
+    settle_until: u64,
 }
 
 impl Estimator<'_> {
@@ -111,6 +121,7 @@ impl Estimator<'_> {
             self.last_step = None;
             self.frames.clear();
             self.epoch = self.epoch.wrapping_add(1);
+            self.settle_until = e.header.step + self.cfg.settle_ticks;
         }
     }
 
@@ -127,8 +138,8 @@ impl Estimator<'_> {
 
     /// Command k answers the observation it names: together they are tick k.
     fn on_command(&mut self, c: &VelocityCommand) {
-        if self.last_step.is_some_and(|s| c.header.step <= s) {
-            return; // a duplicate or an old tick
+        if self.last_step.is_some_and(|s| c.header.step <= s) || c.header.step < self.settle_until {
+            return; // a duplicate, an old tick, or the settling after a task change
         }
         if self.last_step.is_some_and(|s| c.header.step != s + 1) {
             // Skipped ticks (a planner restart, an overrun): the spacing is broken, and
@@ -243,6 +254,7 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
         last_step: None,
         frames: BTreeMap::new(),
         epoch: 0,
+        settle_until: 0,
     };
     let k = match clock.mode {
         ClockMode::Lockstep => lockstep(

@@ -16,10 +16,11 @@ use runtime::{
 };
 use serde::Deserialize;
 use shared_types::topics::{
-    DRONE_TELEMETRY, PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, VELOCITY_COMMAND,
+    DRONE_TELEMETRY, PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, TASK_EVENT, VELOCITY_COMMAND,
 };
 use shared_types::{
-    DroneTelemetry, PayloadObservation, ProcessState, SimGroundTruth, VelocityCommand,
+    DroneTelemetry, PayloadObservation, ProcessState, SimGroundTruth, TaskEvent, TaskEventKind,
+    VelocityCommand,
 };
 use sim::{EmulatorConfig, Faults, SimWorld, SimWorldParams, TelloEmulator};
 
@@ -46,6 +47,37 @@ pub struct SimWorldConfig {
     /// `tello_link`, instead of taking `VelocityCommand`s from the bus.
     #[serde(default)]
     pub link: Option<LinkModeConfig>,
+    /// Pickups and dropoffs during the flight, in time order.
+    #[serde(default)]
+    pub payload_events: Vec<PayloadEvent>,
+}
+
+/// `[[sim_world.payload_events]]`: the payload changes at a time of the flight.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadEvent {
+    /// Seconds of flight (from tick 0) at which it happens (at the first tick from then).
+    pub at_s: f64,
+    /// "pickup" or "dropoff".
+    pub kind: PayloadEventKind,
+    /// String length from then on (dropoff: 0).
+    #[serde(default)]
+    pub string_length_m: f64,
+    /// Payload mass from then on (dropoff: 0).
+    #[serde(default)]
+    pub payload_mass_kg: f64,
+    /// The latent label of the new task (the truth the estimate is scored against).
+    pub latent: Vec<f32>,
+}
+
+/// What a payload event does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PayloadEventKind {
+    /// A payload is attached.
+    Pickup,
+    /// The payload is released.
+    Dropoff,
 }
 
 /// `[sim_world.link]`: the emulated Tello of "link" mode.
@@ -94,13 +126,31 @@ impl SimWorldConfig {
                     .into());
             }
         }
-        SimWorld::new(cfg.world.clone(), 0)
+        let mut probe = SimWorld::new(cfg.world.clone(), 0)
             .map_err(|e| mission.invalid("sim_world.world", e.to_string()))?;
+        let mut last = 0.0;
+        for (i, e) in cfg.payload_events.iter().enumerate() {
+            let key = format!("sim_world.payload_events[{i}]");
+            if !(e.at_s.is_finite() && e.at_s >= last) {
+                return Err(mission
+                    .invalid(&key, "at_s must be a time in seconds, in order")
+                    .into());
+            }
+            last = e.at_s;
+            let (l, m) = match e.kind {
+                PayloadEventKind::Pickup => (e.string_length_m, e.payload_mass_kg),
+                PayloadEventKind::Dropoff => (0.0, 0.0),
+            };
+            probe
+                .set_payload(l, m, e.latent.clone())
+                .map_err(|err| mission.invalid(&key, err.to_string()))?;
+        }
         Ok(cfg)
     }
 }
 
 struct Ports {
+    task: Publisher<TaskEvent>,
     observation: Publisher<PayloadObservation>,
     telemetry: Publisher<DroneTelemetry>,
     truth: Publisher<SimGroundTruth>,
@@ -131,6 +181,7 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
     let mut world = SimWorld::new(cfg.world.clone(), seed).context("building the world")?;
     let mut ports = Ports {
+        task: bus.publisher(TASK_EVENT)?,
         observation: bus.publisher(PAYLOAD_OBSERVATION)?,
         telemetry: bus.publisher(DRONE_TELEMETRY)?,
         truth: bus.publisher(SIM_GROUND_TRUTH)?,
@@ -144,6 +195,9 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     let summary = match (clock.mode, &cfg.link) {
         (ClockMode::Lockstep, _) if cfg.camera == CameraMode::Pixels => {
             bail!("sim_world.camera = \"pixels\" runs in real time only ([clock] mode = \"realtime\")")
+        }
+        (_, Some(_)) if !cfg.payload_events.is_empty() => {
+            bail!("sim_world.payload_events: not in link mode (the emulated Tello owns its world)")
         }
         (ClockMode::Lockstep, Some(_)) => {
             bail!("sim_world.link: the link mode runs in real time only ([clock] mode = \"realtime\")")
@@ -207,8 +261,11 @@ fn lockstep(
     let ticks = (cfg.duration_s / clock.period_s).round() as u64;
     let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
     let mut summary = Summary::default();
+    let mut events = EventSchedule::new(&cfg.payload_events);
     for k in 0..ticks {
         let started = Instant::now();
+        // Before observation k: the estimator reads the event first and starts a new task.
+        events.apply_due(k as f64 * clock.period_s, k, 0, world, &mut ports.task)?;
         let out = world.tick_output(k);
         ports.observation.send(out.observation)?;
         ports.telemetry.send(out.telemetry)?;
@@ -261,6 +318,7 @@ fn realtime(
     let frame_period = Duration::from_secs_f64(1.0 / world.params().camera.fps);
     let mut watchdog = CommandWatchdog::new(period_ns);
     let mut was_hovering = true;
+    let mut events = EventSchedule::new(&cfg.payload_events);
     let mut summary = Summary::default();
     let mut next_telemetry_ns = sim_origin_ns;
     let mut next_truth_ns = sim_origin_ns;
@@ -328,6 +386,8 @@ fn realtime(
                     return Err(e);
                 }
                 let t = world.time_ns();
+                let flown_s = t.saturating_sub(sim_origin_ns) as f64 * 1e-9;
+                events.apply_due(flown_s, step(t), stamp(t), world, &mut ports.task)?;
                 if t >= next_telemetry_ns {
                     let mut m = world.telemetry(step(t));
                     m.header.stamp_ns = stamp(t);
@@ -456,4 +516,56 @@ fn link(
         e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.auto_landings
     );
     Ok(summary)
+}
+
+/// The payload events still to come.
+struct EventSchedule<'a> {
+    events: &'a [PayloadEvent],
+    next: usize,
+    epoch: u32,
+}
+
+impl<'a> EventSchedule<'a> {
+    fn new(events: &'a [PayloadEvent]) -> Self {
+        Self {
+            events,
+            next: 0,
+            epoch: 0,
+        }
+    }
+
+    /// Applies every event due at flight time `t_s` (tick `step`, stamped `stamp_ns`) to the
+    /// world and announces it as a `TaskEvent`.
+    fn apply_due(
+        &mut self,
+        t_s: f64,
+        step: u64,
+        stamp_ns: u64,
+        world: &mut SimWorld,
+        task: &mut Publisher<TaskEvent>,
+    ) -> anyhow::Result<()> {
+        while let Some(e) = self.events.get(self.next).filter(|e| e.at_s <= t_s + 1e-9) {
+            self.next += 1;
+            self.epoch += 1;
+            let (length, mass, kind) = match e.kind {
+                PayloadEventKind::Pickup => {
+                    (e.string_length_m, e.payload_mass_kg, TaskEventKind::Pickup)
+                }
+                PayloadEventKind::Dropoff => (0.0, 0.0, TaskEventKind::Dropoff),
+            };
+            world
+                .set_payload(length, mass, e.latent.clone())
+                .context("sim_world.payload_events")?;
+            let mut m = TaskEvent {
+                kind: kind.to_wire(),
+                task_epoch: self.epoch,
+                label: shared_types::Text32::new(&format!("{length:.2} m")),
+                ..Default::default()
+            };
+            m.header.step = step;
+            m.header.stamp_ns = stamp_ns;
+            task.send(m)?;
+        }
+        Ok(())
+    }
 }
