@@ -121,7 +121,7 @@ trap on_signal INT TERM
 
 start logger --output "$log"
 logger_pid=${pids[0]}
-# The logger subscribes before it creates the file's first chunk; wait for the file.
+# The log file appears (renamed from .part) once the logger has subscribed to every topic.
 for _ in $(seq 1 200); do
     [ -s "$log" ] && break
     kill -0 "$logger_pid" 2>/dev/null || break

@@ -258,16 +258,15 @@ path = "circle"
             Some((name, ms.strip_suffix(" ms")?.parse().ok()?))
         })
         .collect();
-    let names: Vec<&str> = stops.iter().map(|s| s.0).collect();
+    // sim_world may be gone already: it ends by itself once the link has landed the drone.
+    let names: Vec<&str> = stops
+        .iter()
+        .map(|s| s.0)
+        .filter(|n| *n != "sim_world")
+        .collect();
     assert_eq!(
         names,
-        [
-            "tello_link",
-            "mpc_planner",
-            "camera_tracker",
-            "sim_world",
-            "logger"
-        ],
+        ["tello_link", "mpc_planner", "camera_tracker", "logger"],
         "{out}"
     );
     assert!(stops.iter().all(|s| s.1 <= 2000), "{stops:?}");

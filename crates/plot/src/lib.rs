@@ -190,7 +190,13 @@ impl Figure {
         let xl_x = (l + pw / 2) as i64 - self.x_label.len() as i64 * 4;
         c.text(xl_x, (self.height - 18) as i64, &self.x_label, PALETTE[0]);
         c.text(4, (t - 14) as i64, &self.y_label, PALETTE[0]);
-        for (i, s) in self.series.iter().enumerate() {
+        // Unnamed series (a second part of a named one) get no legend entry.
+        for (i, s) in self
+            .series
+            .iter()
+            .filter(|s| !s.name.is_empty())
+            .enumerate()
+        {
             let y = (t + 8 + 12 * i) as i64;
             let x = (l + pw) as i64 - 8 * (s.name.len() as i64 + 3) - 4;
             c.fill(x as usize, y as usize + 2, 12, 4, s.color);

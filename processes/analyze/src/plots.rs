@@ -61,13 +61,13 @@ pub fn write(flight: &Flight, dir: &Path, stem: &str) -> anyhow::Result<Vec<Path
             Style::Line,
         )
         .series(
-            "+1σ",
+            "mean+1 sd",
             line(&|p| f64::from(p.mean + p.sigma)),
             PALETTE[5],
             Style::Line,
         )
         .series(
-            "-1σ",
+            "mean-1 sd",
             line(&|p| f64::from(p.mean - p.sigma)),
             PALETTE[5],
             Style::Line,

@@ -108,7 +108,13 @@ pub fn run(
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating log directory {}", dir.display()))?;
     }
-    let mut log = LogWriter::create(output, cfg.compression_level)?;
+    // The file is written under a temporary name until every topic is subscribed, then
+    // renamed: whoever waits for the log file to appear (launch.sh) then knows the logger
+    // hears everything (a topic without history loses what is sent before it subscribes).
+    let mut part = output.as_os_str().to_owned();
+    part.push(".part");
+    let part = std::path::PathBuf::from(part);
+    let mut log = LogWriter::create(&part, cfg.compression_level)?;
     log.write_metadata(RUN_METADATA, &run_metadata(mission, bus, clock_mode)?)?;
     let mut builder = SinkBuilder {
         bus,
@@ -122,6 +128,8 @@ pub fn run(
     }
     let sinks = std::mem::take(&mut builder.sinks);
     log.flush()?;
+    std::fs::rename(&part, output)
+        .with_context(|| format!("renaming {} to {}", part.display(), output.display()))?;
     let mut health = HealthReporter::new(bus, "logger")?;
     let mut stats = LoopStats::default();
     health.report(&mut stats, ProcessState::Running, 0)?;

@@ -479,7 +479,7 @@ fn link(
             if offset_ns.is_some() {
                 println!("sim_world link: the drone landed");
                 // Keep answering a moment: the link may retry `land` if its reply was lost.
-                let until = Instant::now() + Duration::from_secs(1);
+                let until = Instant::now() + Duration::from_millis(600);
                 while Instant::now() < until && !shutdown.requested() {
                     emulator.poll(|_, _| {});
                 }

@@ -115,12 +115,12 @@ fn take_off(
     )
 }
 
-/// Sends hover then `land`, retried every 0.25 s for up to 1.5 s (so the link exits within
+/// Sends hover then `land`, retried every 0.25 s for up to 1 s (so the link exits within
 /// 2 s of a shutdown request even over a lossy link; each attempt reaches the drone with the
-/// link's own odds, so six make a lost `land` unlikely).
+/// link's own odds: at 20 % loss, four all lost is 0.16 %).
 fn land(client: &mut TelloClient, events: &mut Vec<Event>) -> anyhow::Result<()> {
     client.send_rc(HOVER)?;
-    let answer = client.request(Command::Land, 6, Duration::from_millis(250), events, || {
+    let answer = client.request(Command::Land, 4, Duration::from_millis(250), events, || {
         false
     })?;
     if answer.is_none() {
