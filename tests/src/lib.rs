@@ -6,6 +6,8 @@
 //! built by `cargo build --workspace --bins` (which `scripts/test.sh` runs first).
 #![warn(missing_docs)]
 
+pub mod mutate;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};

@@ -269,7 +269,14 @@ path = "circle"
         ["tello_link", "mpc_planner", "camera_tracker", "logger"],
         "{out}"
     );
-    assert!(stops.iter().all(|s| s.1 <= 2000), "{stops:?}");
+    // Every pipeline process within 2 s; the simulated drone answers `land` retries for a
+    // moment after landing, so it is given 3 s.
+    assert!(
+        stops
+            .iter()
+            .all(|s| s.1 <= if s.0 == "sim_world" { 3000 } else { 2000 }),
+        "{stops:?}"
+    );
     assert!(took < Duration::from_secs(10), "{took:?}\n{out}");
 
     let field = |line: &str, name: &str| -> u64 {

@@ -187,3 +187,24 @@ fn a_missing_file_names_the_path() {
     assert!(matches!(e, ModelFileError::Io { .. }));
     assert!(e.to_string().contains("/nonexistent/model.safetensors"));
 }
+
+#[test]
+fn mutated_model_files_are_errors_or_models_never_panics() {
+    let dir = harness::TempDir::new("model_mutate").unwrap();
+    let good = dir.path().join("good.safetensors");
+    file().save(&good).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let path = dir.path().join("m.safetensors");
+    let mut errors = 0;
+    for input in harness::mutate::inputs(&bytes, 1_500, 5) {
+        std::fs::write(&path, &input).unwrap();
+        match ModelFile::load(&path) {
+            Ok(m) => assert!(m.model.members() > 0),
+            Err(e) => {
+                errors += 1;
+                assert!(e.to_string().contains("m.safetensors"), "{e}");
+            }
+        }
+    }
+    assert!(errors > 1_000, "{errors} of 1500 mutations refused");
+}

@@ -190,3 +190,28 @@ fn the_checked_in_configs_are_valid() {
         .expect("default.toml names the iceoryx2 config");
     assert!(cfg.exists(), "{}", cfg.display());
 }
+
+#[test]
+fn mutated_mission_files_are_errors_naming_the_file_or_missions_never_panic() {
+    let text = std::fs::read(harness::workspace_root().join("config/default.toml")).unwrap();
+    let (mut ok, mut refused) = (0, 0);
+    for input in harness::mutate::inputs(&text, 3_000, 9) {
+        let text = String::from_utf8_lossy(&input).into_owned();
+        match MissionFile::parse(PathBuf::from("mutated.toml"), text) {
+            Ok(m) => {
+                ok += 1;
+                // Typed sections of a parsed file: a value or an error naming the file.
+                for r in [m.clock().map(|_| ()), m.bus().map(|_| ()), m.launch().map(|_| ())] {
+                    if let Err(e) = r {
+                        assert!(e.to_string().contains("mutated.toml"), "{e}");
+                    }
+                }
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(e.to_string().contains("mutated.toml"), "{e}");
+            }
+        }
+    }
+    assert!(ok > 100 && refused > 100, "{ok} parsed, {refused} refused");
+}
