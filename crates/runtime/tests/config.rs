@@ -201,7 +201,11 @@ fn mutated_mission_files_are_errors_naming_the_file_or_missions_never_panic() {
             Ok(m) => {
                 ok += 1;
                 // Typed sections of a parsed file: a value or an error naming the file.
-                for r in [m.clock().map(|_| ()), m.bus().map(|_| ()), m.launch().map(|_| ())] {
+                for r in [
+                    m.clock().map(|_| ()),
+                    m.bus().map(|_| ()),
+                    m.launch().map(|_| ()),
+                ] {
                     if let Err(e) = r {
                         assert!(e.to_string().contains("mutated.toml"), "{e}");
                     }
