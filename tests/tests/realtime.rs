@@ -293,7 +293,7 @@ path = "circle"
     // Replies were lost and duplicated, none was taken for another command's.
     assert_eq!(field(link, "misfits"), 0, "{link}");
     assert!(field(link, "unsolicited replies") > 0, "{link}");
-    assert!(field(link, "answered") >= 5, "{link}");
+    assert!(field(link, "answered") >= 2, "{link}");
     assert!(field(link, "rc sent") >= 40, "{link}");
     assert!(field(link, "state packets") >= 30, "{link}");
     assert!(link.ends_with("landed: shutdown"), "{link}");

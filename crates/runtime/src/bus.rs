@@ -160,6 +160,7 @@ impl Bus {
                 name: node_name.to_owned(),
                 source: ipc(e),
             })?;
+        restrict_shared_memory(&cfg.prefix);
         Ok(Self {
             node,
             config,
@@ -244,5 +245,29 @@ impl Bus {
         })
         .map_err(|e| BusError::NodeList { source: ipc(e) })?;
         Ok(alive)
+    }
+}
+
+/// iceoryx2 0.10 creates the per-prefix node-counter segment (`…global_mgmt` in /dev/shm)
+/// readable and writable by everyone; every other file of a run is owner-only already.
+/// Make this one owner-only too (ours only: a file of another user is left alone), so no
+/// other local user can tamper with the run's bookkeeping.
+fn restrict_shared_memory(prefix: &str) {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+        return;
+    };
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::geteuid() };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with(prefix) && name.ends_with(".global_mgmt")) {
+            continue;
+        }
+        let Ok(meta) = e.metadata() else { continue };
+        if meta.uid() == uid && meta.permissions().mode() & 0o077 != 0 {
+            let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
+        }
     }
 }

@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use harness::{assert_domain_closes, wait_for_line, ChildGuard};
 use runtime::{Bus, BusConfig, EventLoop, Flow, Input, LoopStats, Shutdown, Wake};
-use shared_types::topics::PAYLOAD_OBSERVATION;
-use shared_types::PayloadObservation;
+use shared_types::topics::{PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
+use shared_types::{PayloadObservation, VelocityCommand};
 
 const ROLE: &str = "LF_TEST_ROLE";
 
@@ -296,4 +296,26 @@ fn sigint_shuts_the_event_loop_down_gracefully() {
 #[test]
 fn sigterm_shuts_the_event_loop_down_gracefully() {
     shuts_down_gracefully_on(libc::SIGTERM);
+}
+
+#[test]
+fn every_shared_memory_segment_and_iceoryx2_file_of_a_run_is_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let domain = harness::DomainGuard::new("ipc_perm");
+    let prefix = domain.prefix().to_owned();
+    {
+        let bus = Bus::open(&BusConfig::with_prefix(&prefix), "perm").unwrap();
+        let mut p = bus.publisher(VELOCITY_COMMAND).unwrap();
+        let s = bus.subscriber(VELOCITY_COMMAND, 4).unwrap();
+        p.send(VelocityCommand::default()).unwrap();
+        assert!(s.receive().unwrap().is_some());
+        let files = harness::leftovers(&prefix);
+        assert!(files.len() >= 4, "{files:?}");
+        for f in &files {
+            // Sockets and regular files alike: no access for group or others, so no other
+            // local user can publish a VelocityCommand or read one.
+            let mode = std::fs::symlink_metadata(f).unwrap().permissions().mode();
+            assert_eq!(mode & 0o077, 0, "{} is {:o}", f.display(), mode & 0o777);
+        }
+    }
 }
