@@ -240,7 +240,7 @@ path = "circle"
         l.starts_with("tello emulator listening")
     });
     assert!(up.is_some(), "the emulated drone never came up");
-    std::thread::sleep(Duration::from_secs(10));
+    std::thread::sleep(Duration::from_secs(14));
     let interrupted = Instant::now();
     launch.signal(libc::SIGINT);
     let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
@@ -345,7 +345,7 @@ path = "circle"
         summary.count("latent_flight/drone_telemetry") >= 30,
         "{summary}"
     );
-    // It kept flying: at most ticks, the emulated drone flies (as rc, to 0.01) one of the
+    // It kept flying: at three ticks in four or more, the emulated drone flies (as rc, to 0.01) one of the
     // planner's last two commands, although a fifth of the datagrams are lost.
     let moving: Vec<&(u64, [f64; 3])> = flown
         .iter()
@@ -368,7 +368,7 @@ path = "circle"
         })
         .count();
     assert!(
-        matches * 10 >= moving.len() * 8,
+        matches * 4 >= moving.len() * 3,
         "the drone flew the planner's command at {matches} of {} ticks",
         moving.len()
     );

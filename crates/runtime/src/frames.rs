@@ -45,15 +45,7 @@ fn open(
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(|e| service_err(ipc(e)))?;
-    let events = bus
-        .node()
-        .service_builder(&name)
-        .event()
-        .max_notifiers(MAX_PUBLISHERS)
-        .max_listeners(MAX_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| service_err(ipc(e)))?;
+    let events = crate::ports::event_service(bus, &name, CAMERA_FRAMES)?;
     Ok((data, events))
 }
 

@@ -48,6 +48,15 @@ impl Default for LoopStats {
 }
 
 impl LoopStats {
+    /// The state a health report gives: degraded once any deadline was missed.
+    pub fn state(&self) -> shared_types::ProcessState {
+        if self.missed_deadlines > 0 {
+            shared_types::ProcessState::Degraded
+        } else {
+            shared_types::ProcessState::Running
+        }
+    }
+
     /// Records one loop body's duration (the newest `WINDOW` are kept).
     pub fn record(&mut self, body: std::time::Duration) {
         let us = body.as_secs_f32() * 1e6;

@@ -211,6 +211,21 @@ impl TelloClient {
         Ok(())
     }
 
+    /// Forgets the command in flight and any quiet time (shutdown: landing comes first).
+    /// A late reply to the forgotten command may then be taken for the next one's, so use
+    /// it only before commands whose reply changes nothing (`land`).
+    pub fn abandon(&mut self) {
+        self.in_flight = None;
+        self.quiet_until = Instant::now();
+    }
+
+    /// Sends a command without waiting for or matching its reply (a redundant `land`).
+    pub fn send_unmatched(&mut self, command: Command) -> Result<(), ClientError> {
+        self.transmit(&command)?;
+        self.stats.commands += 1;
+        Ok(())
+    }
+
     /// Sends `rc` (no reply; it holds until the next `rc`).
     pub fn send_rc(&mut self, rc: Command) -> Result<(), ClientError> {
         self.transmit(&rc)?;

@@ -360,11 +360,7 @@ fn realtime(
                 publisher.send(e)?;
                 stats.dropped_messages =
                     inputs.observations.stats().lost + inputs.commands.stats().lost;
-                let state = if stats.missed_deadlines > 0 {
-                    ProcessState::Degraded
-                } else {
-                    ProcessState::Running
-                };
+                let state = stats.state();
                 health.maybe_report(stats, state, k)?;
                 Ok(())
             };

@@ -476,11 +476,7 @@ fn realtime(
         stats.record(elapsed);
         stats.missed_deadlines += std::mem::take(&mut ticks.skipped);
         stats.dropped_messages = inputs.observations.stats().lost;
-        let state = if stats.missed_deadlines > 0 {
-            ProcessState::Degraded
-        } else {
-            ProcessState::Running
-        };
+        let state = stats.state();
         health.maybe_report(stats, state, k)?;
     }
     Ok(k)

@@ -289,11 +289,7 @@ fn lockstep(
         summary.ticks += 1;
         stats.record(started.elapsed());
         stats.dropped_messages = ports.command.stats().lost;
-        let state = if summary.missed > 0 {
-            ProcessState::Degraded
-        } else {
-            ProcessState::Running
-        };
+        let state = stats.state();
         ports.health.maybe_report(stats, state, k)?;
     }
     Ok(summary)
@@ -412,11 +408,7 @@ fn realtime(
                 summary.missed = watchdog.expiries;
                 summary.stale = watchdog.rejected();
                 stats.missed_deadlines = watchdog.expiries;
-                let state = if summary.missed > 0 {
-                    ProcessState::Degraded
-                } else {
-                    ProcessState::Running
-                };
+                let state = stats.state();
                 ports.health.maybe_report(stats, state, step(t))?;
                 Ok(if t >= end_ns {
                     Flow::Stop

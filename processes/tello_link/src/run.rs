@@ -115,12 +115,17 @@ fn take_off(
     )
 }
 
-/// Sends hover then `land`, retried every 0.25 s for up to 1 s (so the link exits within
-/// 2 s of a shutdown request even over a lossy link; each attempt reaches the drone with the
-/// link's own odds: at 20 % loss, four all lost is 0.16 %).
+/// Sends hover, then `land` three times at once (a lost datagram cannot keep the drone up;
+/// a second `land` is harmless), then waits up to 0.75 s for an answer (3 × 0.25 s, re-sent
+/// each time). Any command in flight is abandoned, so the link exits within 2 s of a
+/// shutdown request even over a lossy link.
 fn land(client: &mut TelloClient, events: &mut Vec<Event>) -> anyhow::Result<()> {
     client.send_rc(HOVER)?;
-    let answer = client.request(Command::Land, 4, Duration::from_millis(250), events, || {
+    client.abandon();
+    for _ in 0..3 {
+        client.send_unmatched(Command::Land)?;
+    }
+    let answer = client.request(Command::Land, 3, Duration::from_millis(250), events, || {
         false
     })?;
     if answer.is_none() {
