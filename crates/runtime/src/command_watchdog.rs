@@ -1,7 +1,8 @@
 //! [`CommandWatchdog`]: what the drone side (sim_world, tello_link) flies in real time. A
 //! velocity command holds until its own deadline; after that the drone hovers until a newer
-//! command comes. Commands for an older tick than the one flown, past their deadline, or
-//! not finite are rejected and counted, never flown.
+//! command comes. Commands for an older tick than the one flown, for a tick more than two
+//! ahead of the clock, past their deadline, or not finite are rejected and counted, never
+//! flown.
 
 use shared_types::VelocityCommand;
 
@@ -10,6 +11,9 @@ use shared_types::VelocityCommand;
 pub enum Rejected {
     /// Its tick is not newer than the command being flown (a late or repeated answer).
     OldTick,
+    /// Its tick is more than two ticks ahead of the clock (a confused or hostile sender;
+    /// taken, it would lock out every honest command after it).
+    FutureTick,
     /// Its deadline had passed when it arrived.
     Late,
     /// A velocity is NaN or infinite.
@@ -19,6 +23,7 @@ pub enum Rejected {
 /// The command in force and the counters of what was refused.
 #[derive(Debug, Clone)]
 pub struct CommandWatchdog {
+    period_ns: u64,
     max_hold_ns: u64,
     last_step: Option<u64>,
     velocity: [f32; 3],
@@ -26,6 +31,8 @@ pub struct CommandWatchdog {
     expired: bool,
     /// Commands rejected as old ticks.
     pub old_ticks: u64,
+    /// Commands rejected as ticks from the future.
+    pub future_ticks: u64,
     /// Commands rejected as late.
     pub late: u64,
     /// Commands rejected as not finite.
@@ -39,12 +46,14 @@ impl CommandWatchdog {
     /// periods after it arrives, whatever deadline it claims.
     pub fn new(period_ns: u64) -> Self {
         Self {
+            period_ns: period_ns.max(1),
             max_hold_ns: 2 * period_ns,
             last_step: None,
             velocity: [0.0; 3],
             valid_until_ns: 0,
             expired: true,
             old_ticks: 0,
+            future_ticks: 0,
             late: 0,
             not_finite: 0,
             expiries: 0,
@@ -56,6 +65,11 @@ impl CommandWatchdog {
         if self.last_step.is_some_and(|s| c.header.step <= s) {
             self.old_ticks += 1;
             return Err(Rejected::OldTick);
+        }
+        // Ticks are on the shared monotonic grid (runtime::TickClock).
+        if c.header.step > now_ns / self.period_ns + 2 {
+            self.future_ticks += 1;
+            return Err(Rejected::FutureTick);
         }
         if c.deadline_ns <= now_ns {
             self.late += 1;
@@ -103,6 +117,6 @@ impl CommandWatchdog {
 
     /// Commands rejected, all reasons.
     pub fn rejected(&self) -> u64 {
-        self.old_ticks + self.late + self.not_finite
+        self.old_ticks + self.future_ticks + self.late + self.not_finite
     }
 }
