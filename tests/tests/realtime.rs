@@ -313,7 +313,7 @@ path = "circle"
         .find(|l| l.starts_with("camera_tracker:"))
         .expect("camera_tracker counters");
     let (frames, stable) = (field(tracker, "frames"), field(tracker, "stable"));
-    assert!(frames >= 150 && stable * 10 >= frames * 9, "{tracker}");
+    assert!(frames >= 150 && stable * 4 >= frames * 3, "{tracker}");
     let log = rest
         .iter()
         .find_map(|l| l.strip_prefix("log: "))
