@@ -449,6 +449,7 @@ fn realtime(
     // An observation older than this is no picture of now: plan blind (hover).
     let max_age_ns = period_ns * 2;
     let mut newest: Option<PayloadObservation> = None;
+    let mut unusable = 0u64;
     let mut k = 0;
     while let Some(tick) = ticks.wait_next(shutdown) {
         k = tick;
@@ -462,7 +463,15 @@ fn realtime(
                 planner.set_latent(&e);
             }
         }
-        let fresh = newest.filter(|o| start_ns.saturating_sub(o.header.stamp_ns) <= max_age_ns);
+        // Fresh: taken within the last two periods, and not stamped in the future (a
+        // confused clock or sender); anything else is no picture of now, so plan blind.
+        let fresh = newest.filter(|o| {
+            o.header.stamp_ns <= start_ns + period_ns
+                && start_ns.saturating_sub(o.header.stamp_ns) <= max_age_ns
+        });
+        if newest.is_some() && fresh.is_none() {
+            unusable += 1;
+        }
         // The command holds until the next one is due at the latest (next tick start plus
         // the plan budget), plus a fifth of a period for delivery and scheduling jitter: a
         // stream that stops makes the drone hover within period + budget + T/5 (≤ 0.45 s at
@@ -475,7 +484,8 @@ fn realtime(
         }
         stats.record(elapsed);
         stats.missed_deadlines += std::mem::take(&mut ticks.skipped);
-        stats.dropped_messages = inputs.observations.stats().lost;
+        // Lost on the bus, or received but too old or from the future to plan from.
+        stats.dropped_messages = inputs.observations.stats().lost + unusable;
         let state = stats.state();
         health.maybe_report(stats, state, k)?;
     }
