@@ -298,6 +298,31 @@ fn a_blob_lost_for_3_s_means_hover_and_no_latent_update_then_recovery() {
     );
 }
 
+/// A lockstep mission of logger, PID planner on `path` and sim_world for `seconds`, with
+/// `sim_world_extra` (sub-tables of `[sim_world]`) in between.
+fn pid_lockstep(
+    dir: &Path,
+    prefix: &str,
+    seconds: f64,
+    path: &str,
+    sim_world_extra: &str,
+) -> PathBuf {
+    let iox = workspace_root().join("config/iceoryx2.toml");
+    let cfg = dir.join("pid.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[launch]\nprocesses = [\"logger\", \"mpc_planner\", \"sim_world\"]\nseed = 2\n\n\
+             [bus]\nprefix = \"{prefix}\"\niceoryx2_config = \"{}\"\n\n[clock]\nmode = \"lockstep\"\n\n\
+             [logger]\ndir = \"logs\"\nflush_period_s = 1.0\n\n[sim_world]\nduration_s = {seconds:?}\n\n\
+             {sim_world_extra}[mpc_planner]\ncontroller = \"pid\"\npath = \"{path}\"\n",
+            iox.display()
+        ),
+    )
+    .unwrap();
+    cfg
+}
+
 #[test]
 fn a_fast_lockstep_flight_loses_nothing_in_the_log() {
     // PID plans in microseconds: sim_world flies 40 ticks and exits within milliseconds,
@@ -305,20 +330,7 @@ fn a_fast_lockstep_flight_loses_nothing_in_the_log() {
     // publisher's samples). The processes linger so that nothing is lost.
     let tmp = TempDir::new("fast").unwrap();
     let d = DomainGuard::new("fast");
-    let iox = workspace_root().join("config/iceoryx2.toml");
-    let cfg = tmp.path().join("fast.toml");
-    std::fs::write(
-        &cfg,
-        format!(
-            "[launch]\nprocesses = [\"logger\", \"mpc_planner\", \"sim_world\"]\nseed = 2\n\n\
-             [bus]\nprefix = \"{}\"\niceoryx2_config = \"{}\"\n\n[clock]\nmode = \"lockstep\"\n\n\
-             [logger]\ndir = \"logs\"\nflush_period_s = 1.0\n\n[sim_world]\nduration_s = 10.0\n\n\
-             [mpc_planner]\ncontroller = \"pid\"\npath = \"circle\"\n",
-            d.prefix(),
-            iox.display()
-        ),
-    )
-    .unwrap();
+    let cfg = pid_lockstep(tmp.path(), d.prefix(), 10.0, "circle", "");
     let (_, summary) = fly(&cfg);
     for topic in [
         "latent_flight/payload_observation",
@@ -334,24 +346,17 @@ fn a_fast_lockstep_flight_loses_nothing_in_the_log() {
 fn payload_events_change_the_world_at_their_tick_and_are_announced_first() {
     let tmp = TempDir::new("events").unwrap();
     let d = DomainGuard::new("events");
-    let iox = workspace_root().join("config/iceoryx2.toml");
-    let cfg = tmp.path().join("events.toml");
-    std::fs::write(
-        &cfg,
-        format!(
-            "[launch]\nprocesses = [\"logger\", \"mpc_planner\", \"sim_world\"]\nseed = 2\n\n\
-             [bus]\nprefix = \"{}\"\niceoryx2_config = \"{}\"\n\n[clock]\nmode = \"lockstep\"\n\n\
-             [logger]\ndir = \"logs\"\nflush_period_s = 1.0\n\n[sim_world]\nduration_s = 6.0\n\n\
-             [[sim_world.payload_events]]\nat_s = 2.0\nkind = \"pickup\"\nstring_length_m = 0.3\n\
-             payload_mass_kg = 0.02\nlatent = [1.0]\n\n\
-             [[sim_world.payload_events]]\nat_s = 4.1\nkind = \"dropoff\"\nlatent = [-2.0]\n\n\
-             [sim_world.world]\nlatent = [-2.0]\n\n[sim_world.world.drone]\nstring_length_m = 0.0\n\
-             payload_mass_kg = 0.0\n\n[mpc_planner]\ncontroller = \"pid\"\npath = \"hover\"\n",
-            d.prefix(),
-            iox.display()
-        ),
-    )
-    .unwrap();
+    let cfg = pid_lockstep(
+        tmp.path(),
+        d.prefix(),
+        6.0,
+        "hover",
+        "[[sim_world.payload_events]]\nat_s = 2.0\nkind = \"pickup\"\nstring_length_m = 0.3\n\
+         payload_mass_kg = 0.02\nlatent = [1.0]\n\n\
+         [[sim_world.payload_events]]\nat_s = 4.1\nkind = \"dropoff\"\nlatent = [-2.0]\n\n\
+         [sim_world.world]\nlatent = [-2.0]\n\n[sim_world.world.drone]\nstring_length_m = 0.0\n\
+         payload_mass_kg = 0.0\n\n",
+    );
     let (msgs, _) = fly(&cfg);
     let events: Vec<(u64, u64, u64)> = msgs
         .iter()

@@ -174,15 +174,7 @@ impl FrameSubscriber {
 
     /// Blocks up to `timeout` for a frame's wake-up; `false` on timeout or a signal.
     pub fn wait_wakeup(&self, timeout: std::time::Duration) -> Result<bool, ReceiveError> {
-        let mut woke = false;
-        match self.listener.timed_wait(|_| woke = true, timeout) {
-            Ok(_) => Ok(woke),
-            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(false),
-            Err(e) => Err(ReceiveError::Wait {
-                topic: CAMERA_FRAMES,
-                source: ipc(e),
-            }),
-        }
+        crate::subscriber::wait_on(&self.listener, timeout, CAMERA_FRAMES)
     }
 }
 

@@ -135,15 +135,7 @@ impl<T: WireMessage> Subscriber<T> {
     /// arriving meanwhile (SIGINT/SIGTERM, handled by [`crate::Shutdown`]) ends the wait
     /// early without an error; the caller looks at its shutdown flag.
     pub fn wait_wakeup(&self, timeout: std::time::Duration) -> Result<bool, ReceiveError> {
-        let mut woke = false;
-        match self.listener.timed_wait(|_| woke = true, timeout) {
-            Ok(_) => Ok(woke),
-            Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(false),
-            Err(e) => Err(ReceiveError::Wait {
-                topic: self.topic.info.name,
-                source: ipc(e),
-            }),
-        }
+        wait_on(&self.listener, timeout, self.topic.info.name)
     }
 
     /// Takes the oldest buffered message, if any.
@@ -186,5 +178,23 @@ impl<T: WireMessage> Subscriber<T> {
         let mut last = None;
         self.drain(|m| last = Some(m))?;
         Ok(last)
+    }
+}
+
+/// Blocks up to `timeout` on `listener` (the wake-ups of service `topic`); whether one came.
+/// A signal ends the wait early without an error (the caller looks at its shutdown flag).
+pub(crate) fn wait_on(
+    listener: &Listener<ipc::Service>,
+    timeout: std::time::Duration,
+    topic: &'static str,
+) -> Result<bool, ReceiveError> {
+    let mut woke = false;
+    match listener.timed_wait(|_| woke = true, timeout) {
+        Ok(_) => Ok(woke),
+        Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(false),
+        Err(e) => Err(ReceiveError::Wait {
+            topic,
+            source: ipc(e),
+        }),
     }
 }
