@@ -29,4 +29,4 @@ pub use quadcopter::{Quadcopter, QuadcopterParams, QuadcopterState};
 pub use render::{Frame, FrameRenderer, RenderParams};
 pub use rk4::rk4_step;
 pub use tello_emulator::{EmulatorConfig, EmulatorError, EmulatorStats, Faults, TelloEmulator};
-pub use world::{SimWorld, SimWorldParams, TickOutput, WorldError};
+pub use world::{CameraKnock, SimWorld, SimWorldParams, TickOutput, WorldError};

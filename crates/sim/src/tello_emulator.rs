@@ -2,7 +2,9 @@
 //! sockets (through [`tello_protocol`], the module the Tello link uses too), flies the
 //! simulated drone of [`crate::PayloadDrone`] from the `rc` commands it gets, streams state
 //! packets at about 10 Hz, lands by itself after 15 s without a command, and injects faults on
-//! request: packet loss, delay, duplicates and reordering, each from a seeded stream.
+//! request, changeable during a flight: packet loss, delay (both ways), duplicates and
+//! reordering, each from a seeded stream, and silence (it hears and obeys but sends nothing).
+//! Like a real Tello it flies the last `rc` until the next one.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,12 +24,31 @@ use shared_types::PayloadObservation;
 pub struct Faults {
     /// Percentage of datagrams lost, in each direction.
     pub loss_pct: f64,
-    /// Delay added to every datagram the emulator sends.
+    /// Delay added to every datagram, in each direction (a received command acts late).
     pub delay: Duration,
     /// Percentage of sent datagrams that are sent twice.
     pub duplicate_pct: f64,
     /// Percentage of sent datagrams held back so that the next one overtakes them.
     pub reorder_pct: f64,
+    /// Sends nothing at all (no reply, no state), while still obeying what it hears: a
+    /// drone whose downlink went quiet.
+    pub silent: bool,
+}
+
+impl Faults {
+    /// Checks that the percentages are percentages.
+    pub fn validate(&self) -> Result<(), EmulatorError> {
+        for (name, value) in [
+            ("loss_pct", self.loss_pct),
+            ("duplicate_pct", self.duplicate_pct),
+            ("reorder_pct", self.reorder_pct),
+        ] {
+            if !(0.0..=100.0).contains(&value) {
+                return Err(EmulatorError::Fault { name, value });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// How the emulator is set up.
@@ -81,6 +102,8 @@ pub struct EmulatorStats {
     pub reordered: u64,
     /// Automatic landings after command silence.
     pub auto_landings: u64,
+    /// Datagrams not sent because the emulator was silent.
+    pub silenced: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -89,9 +112,10 @@ enum Flight {
     Flying,
 }
 
-struct Outgoing {
+/// A datagram waiting for its time: to be sent to `peer`, or handled as received from it.
+struct Datagram {
     due: Instant,
-    to: SocketAddr,
+    peer: SocketAddr,
     bytes: Vec<u8>,
 }
 
@@ -109,7 +133,9 @@ pub struct TelloEmulator {
     last_command: Instant,
     last_physics: Instant,
     next_state: Instant,
-    outgoing: Vec<Outgoing>,
+    outgoing: Vec<Datagram>,
+    /// Received datagrams waiting out the delay fault, in arrival order.
+    incoming: std::collections::VecDeque<Datagram>,
     motor_time: Duration,
 }
 
@@ -150,16 +176,7 @@ pub enum EmulatorError {
 impl TelloEmulator {
     /// Binds the command socket and builds the simulated drone (landed).
     pub fn bind(cfg: EmulatorConfig) -> Result<Self, EmulatorError> {
-        let f = cfg.faults;
-        for (name, value) in [
-            ("loss_pct", f.loss_pct),
-            ("duplicate_pct", f.duplicate_pct),
-            ("reorder_pct", f.reorder_pct),
-        ] {
-            if !(0.0..=100.0).contains(&value) {
-                return Err(EmulatorError::Fault { name, value });
-            }
-        }
+        cfg.faults.validate()?;
         let socket_err = |source| EmulatorError::Socket {
             addr: cfg.listen,
             source,
@@ -183,6 +200,7 @@ impl TelloEmulator {
             last_physics: now,
             next_state: now,
             outgoing: Vec::new(),
+            incoming: std::collections::VecDeque::new(),
             motor_time: Duration::ZERO,
             cfg,
         })
@@ -196,6 +214,23 @@ impl TelloEmulator {
     /// Counters so far.
     pub fn stats(&self) -> EmulatorStats {
         self.stats
+    }
+
+    /// Changes the injected faults from now on (datagrams already delayed keep their time).
+    pub fn set_faults(&mut self, faults: Faults) -> Result<(), EmulatorError> {
+        faults.validate()?;
+        self.cfg.faults = faults;
+        Ok(())
+    }
+
+    /// The faults in force.
+    pub fn faults(&self) -> Faults {
+        self.cfg.faults
+    }
+
+    /// The stick values the drone flies (`rc a b c d`, each -100..=100; zero when landed).
+    pub fn rc(&self) -> [i8; 4] {
+        self.rc
     }
 
     /// Serves until `stop` is set; returns the counters.
@@ -212,7 +247,7 @@ impl TelloEmulator {
     pub fn poll(&mut self, on_frame: impl FnMut(&PayloadObservation, Option<&Vector3<f64>>)) {
         let mut buf = [0u8; MAX_DATAGRAM];
         match self.socket.recv_from(&mut buf) {
-            Ok((n, from)) => self.on_datagram(&buf[..n], from),
+            Ok((n, from)) => self.on_arrival(&buf[..n], from),
             Err(e)
                 if matches!(
                     e.kind(),
@@ -240,6 +275,11 @@ impl TelloEmulator {
         now: Instant,
         on_frame: impl FnMut(&PayloadObservation, Option<&Vector3<f64>>),
     ) {
+        while let Some(d) = self.incoming.front().filter(|d| d.due <= now) {
+            let (bytes, from) = (d.bytes.clone(), d.peer);
+            self.incoming.pop_front();
+            self.on_datagram(&bytes, from);
+        }
         let dt = now.saturating_duration_since(self.last_physics);
         self.last_physics = now;
         if self.flight == Flight::Flying {
@@ -263,7 +303,7 @@ impl TelloEmulator {
         while i < self.outgoing.len() {
             if self.outgoing[i].due <= now {
                 let o = self.outgoing.swap_remove(i);
-                if self.socket.send_to(&o.bytes, o.to).is_ok() {
+                if self.socket.send_to(&o.bytes, o.peer).is_ok() {
                     self.stats.sent += 1;
                 }
             } else {
@@ -294,6 +334,10 @@ impl TelloEmulator {
             self.stats.dropped += 1;
             return;
         }
+        if f.silent {
+            self.stats.silenced += 1;
+            return;
+        }
         let mut due = now + f.delay;
         if reorder {
             // Held back long enough for the next datagram (reply or state) to overtake it.
@@ -302,21 +346,40 @@ impl TelloEmulator {
         }
         if duplicate {
             self.stats.duplicated += 1;
-            self.outgoing.push(Outgoing {
+            self.outgoing.push(Datagram {
                 due,
-                to,
+                peer: to,
                 bytes: bytes.clone(),
             });
         }
-        self.outgoing.push(Outgoing { due, to, bytes });
+        self.outgoing.push(Datagram {
+            due,
+            peer: to,
+            bytes,
+        });
     }
 
-    fn on_datagram(&mut self, datagram: &[u8], from: SocketAddr) {
+    /// A datagram off the wire: lost, delayed, or handled at once.
+    fn on_arrival(&mut self, datagram: &[u8], from: SocketAddr) {
         self.stats.received += 1;
         if self.percent(self.cfg.faults.loss_pct) {
             self.stats.dropped += 1;
             return;
         }
+        let delay = self.cfg.faults.delay;
+        if delay.is_zero() && self.incoming.is_empty() {
+            self.on_datagram(datagram, from);
+        } else {
+            // Behind the ones already waiting: a delay keeps the order.
+            self.incoming.push_back(Datagram {
+                due: Instant::now() + delay,
+                peer: from,
+                bytes: datagram.to_vec(),
+            });
+        }
+    }
+
+    fn on_datagram(&mut self, datagram: &[u8], from: SocketAddr) {
         let now = Instant::now();
         self.client = Some(from);
         let reply = match Command::parse(datagram) {

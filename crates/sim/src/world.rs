@@ -38,6 +38,22 @@ pub struct SimWorldParams {
     /// Intervals `[start_s, end_s]` of world time (from the world's start, settling
     /// included) in which something hides the payload: the camera sees no blob.
     pub occlusions: Vec<[f64; 2]>,
+    /// Times the camera is knocked out of place and put back (a bumped tripod): the
+    /// payload can leave the image while the drone stays where it is.
+    pub camera_knocks: Vec<CameraKnock>,
+}
+
+/// `[[…world.camera_knocks]]`: the camera displaced over an interval of world time (as
+/// `occlusions`). Ground truth keeps the undisturbed camera's view.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraKnock {
+    /// Start, in seconds of world time.
+    pub from_s: f64,
+    /// End, in seconds of world time.
+    pub to_s: f64,
+    /// How far the camera is moved (x right, y away from the scene, z up).
+    pub offset_m: [f64; 3],
 }
 
 impl Default for SimWorldParams {
@@ -53,6 +69,7 @@ impl Default for SimWorldParams {
             hold_frames: 3,
             latent: vec![1.0],
             occlusions: Vec::new(),
+            camera_knocks: Vec::new(),
         }
     }
 }
@@ -136,6 +153,19 @@ impl SimWorld {
                 o[0], o[1]
             )));
         }
+        if let Some(k) = params.camera_knocks.iter().find(|k| {
+            !(k.from_s.is_finite()
+                && k.to_s.is_finite()
+                && 0.0 <= k.from_s
+                && k.from_s <= k.to_s
+                && k.offset_m.iter().all(|x| x.is_finite()))
+        }) {
+            return Err(WorldError::World(format!(
+                "camera_knocks: from_s = {}, to_s = {}, offset_m = {:?}: needs \
+                 0 <= from_s <= to_s seconds and a finite offset",
+                k.from_s, k.to_s, k.offset_m
+            )));
+        }
         let noise = NoiseStreams::new(seed);
         let start = Vector3::from(params.start_pos_m);
         let drone = PayloadDrone::hovering(params.drone.clone(), start)?;
@@ -215,8 +245,9 @@ impl SimWorld {
         self.advance_with(command, duration_s, |o, _| on_frame(o));
     }
 
-    /// [`SimWorld::advance`], also giving each frame the payload's true position at the
-    /// frame time (`None` while an occlusion hides it), for rendering the camera's image.
+    /// [`SimWorld::advance`], also giving each frame the payload's position at the frame
+    /// time as the camera sees it (`None` while an occlusion hides it; moved while the
+    /// camera is knocked), for rendering the camera's image.
     pub fn advance_with(
         &mut self,
         command: Vector3<f64>,
@@ -229,7 +260,7 @@ impl SimWorld {
         while self.time_ns < end_ns {
             if self.time_ns >= self.next_frame_ns {
                 let hidden = self.take_frame();
-                let payload = self.drone.state().payload_pos_m;
+                let payload = self.payload_as_seen();
                 on_frame(&self.last_obs, (!hidden).then_some(&payload));
                 self.next_frame_ns += self.frame_period_ns;
             }
@@ -256,9 +287,23 @@ impl SimWorld {
         self.drone.set_wind(self.wind_mps);
     }
 
+    /// Where the camera sees the payload now: its position, less the camera's knock (a
+    /// camera moved by d sees the world moved by −d).
+    fn payload_as_seen(&self) -> Vector3<f64> {
+        let t_s = self.time_ns as f64 * 1e-9;
+        let knock: Vector3<f64> = self
+            .params
+            .camera_knocks
+            .iter()
+            .filter(|k| (k.from_s..k.to_s).contains(&t_s))
+            .map(|k| Vector3::from(k.offset_m))
+            .sum();
+        self.drone.state().payload_pos_m - knock
+    }
+
     /// Takes a camera frame; returns whether an occlusion hid the payload.
     fn take_frame(&mut self) -> bool {
-        let truth = self.camera.project(&self.drone.state().payload_pos_m);
+        let truth = self.camera.project(&self.payload_as_seen());
         let t_s = self.time_ns as f64 * 1e-9;
         let hidden = self
             .params

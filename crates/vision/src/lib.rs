@@ -1,12 +1,14 @@
 //! The camera tracker's algorithms on RGB8 frames (no I/O beyond reading frame files): the
 //! real rig's pipeline (DESIGN.md §2) of HSV in-range, erode/dilate, largest blob, centroid
-//! and area, and the gating that makes a track stable, held or lost.
+//! and area, the gating that makes a track stable, held or lost, and the check that the
+//! camera has not frozen.
 #![warn(missing_docs)]
 
 mod components;
 mod gate;
 mod hsv;
 mod morphology;
+mod repeat;
 mod source;
 mod tracker;
 #[cfg(feature = "v4l2")]
@@ -16,6 +18,7 @@ pub use components::{largest_component, Component, Components};
 pub use gate::{GateConfig, TrackGate, Tracked};
 pub use hsv::{hsv_mask, HsvRange};
 pub use morphology::{erode_3x3, open_3x3};
+pub use repeat::RepeatedFrames;
 pub use source::{FrameSource, RawReplay, SourceError, VideoFrame, Y4mReplay};
 pub use tracker::{BlobTracker, Detection, TrackerConfig};
 #[cfg(feature = "v4l2")]

@@ -88,6 +88,12 @@ impl BlobTracker {
             })
     }
 
+    /// A frame with no new picture (a repeat of the last one): gated as a frame without a
+    /// blob, so the track is held briefly, then lost.
+    pub fn no_new_picture(&mut self) -> Tracked {
+        self.gate.update(None)
+    }
+
     /// Detects and gates one frame. A frame of the wrong size counts as no blob.
     pub fn track(&mut self, rgb: &[u8], width: usize, height: usize) -> Tracked {
         let d = self.detect(rgb, width, height);

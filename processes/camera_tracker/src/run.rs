@@ -10,7 +10,10 @@ use runtime::{FrameSubscriber, HealthReporter, LoopStats, ProcessContext, Publis
 use serde::Deserialize;
 use shared_types::topics::PAYLOAD_OBSERVATION;
 use shared_types::{PayloadObservation, PixelFormat, ProcessState, TrackState};
-use vision::{BlobTracker, FrameSource, RawReplay, Tracked, TrackerConfig, VideoFrame, Y4mReplay};
+use vision::{
+    BlobTracker, FrameSource, RawReplay, RepeatedFrames, Tracked, TrackerConfig, VideoFrame,
+    Y4mReplay,
+};
 
 /// Where frames come from.
 #[derive(Debug, Clone, Deserialize)]
@@ -109,6 +112,7 @@ struct Counters {
 
 struct Output {
     tracker: BlobTracker,
+    repeats: RepeatedFrames,
     observations: Publisher<PayloadObservation>,
     health: HealthReporter,
     stats: LoopStats,
@@ -127,7 +131,13 @@ impl Output {
         rgb: &[u8],
     ) -> anyhow::Result<()> {
         let started = Instant::now();
-        let (track, blob) = match self.tracker.track(rgb, w, h) {
+        // A frozen camera's repeated image is no picture of now.
+        let tracked = if self.repeats.is_repeat(rgb) {
+            self.tracker.no_new_picture()
+        } else {
+            self.tracker.track(rgb, w, h)
+        };
+        let (track, blob) = match tracked {
             Tracked::None => (TrackState::None, None),
             Tracked::Acquiring {
                 u_px,
@@ -173,6 +183,7 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
     let (bus, shutdown) = (&ctx.bus, &ctx.shutdown);
     let mut out = Output {
         tracker: BlobTracker::new(cfg.tracker),
+        repeats: RepeatedFrames::new(),
         observations: bus.publisher(PAYLOAD_OBSERVATION)?,
         health: HealthReporter::new(bus, "camera_tracker")?,
         stats: LoopStats::default(),
@@ -243,8 +254,11 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
     let _ = out.health.report(&mut out.stats, ProcessState::Stopping, 0);
     let c = &out.counters;
     println!(
-        "camera_tracker: {} frames, {} stable, {} bad frames",
-        c.frames, c.stable, c.bad_frames
+        "camera_tracker: {} frames, {} stable, {} bad frames, {} repeated frames",
+        c.frames,
+        c.stable,
+        c.bad_frames,
+        out.repeats.repeats()
     );
     runtime::linger();
     Ok(ExitCode::SUCCESS)

@@ -67,6 +67,11 @@ pub struct PlannerConfig {
     /// Scale of the observation dimensions in the cost.
     #[serde(default = "d_sigma")]
     pub obs_sigma: [f32; 3],
+    /// Real time: after this long without seeing the payload (lost, or no fresh frame), the
+    /// planner stops commanding, so the drone side hovers and then lands (`tello_link`'s
+    /// `land_after_s`) rather than hover blind until the battery is flat. 0: never.
+    #[serde(default = "d_blind")]
+    pub blind_land_after_s: f64,
 }
 
 fn d_pop() -> usize {
@@ -93,6 +98,9 @@ fn d_tol() -> f32 {
 fn d_sigma() -> [f32; 3] {
     [0.1, 0.1, 2e-4]
 }
+fn d_blind() -> f64 {
+    5.0
+}
 
 impl PlannerConfig {
     /// Reads and checks `[mpc_planner]`.
@@ -115,6 +123,12 @@ impl PlannerConfig {
                     "{:?}: one of hover, square, circle, figure8, sine",
                     cfg.path
                 )
+            ));
+        }
+        if !(cfg.blind_land_after_s.is_finite() && cfg.blind_land_after_s >= 0.0) {
+            bail!(mission.invalid(
+                "mpc_planner.blind_land_after_s",
+                "must be a number of seconds >= 0 (0: never)"
             ));
         }
         if cfg.horizon == 0
@@ -451,6 +465,10 @@ fn realtime(
     let mut newest: Option<PayloadObservation> = None;
     let mut unusable = 0u64;
     let mut k = 0;
+    let blind_limit_ns = (planner.cfg.blind_land_after_s * 1e9) as u64;
+    // Since when the payload has not been seen (from the start: never seen yet).
+    let mut blind_since_ns = runtime::monotonic_ns();
+    let mut given_up = false;
     while let Some(tick) = ticks.wait_next(shutdown) {
         k = tick;
         let started = Instant::now();
@@ -471,6 +489,26 @@ fn realtime(
         });
         if newest.is_some() && fresh.is_none() {
             unusable += 1;
+        }
+        let seen =
+            fresh.is_some_and(|o| matches!(o.track(), Some(TrackState::Stable | TrackState::Held)));
+        if seen {
+            blind_since_ns = start_ns;
+            if given_up {
+                given_up = false;
+                tracing::warn!("the payload is in sight again: commanding");
+            }
+        } else if blind_limit_ns > 0 && start_ns.saturating_sub(blind_since_ns) > blind_limit_ns {
+            if !given_up {
+                given_up = true;
+                tracing::warn!(
+                    "payload out of sight for {} s: no more commands, so the drone hovers and \
+                     lands",
+                    planner.cfg.blind_land_after_s
+                );
+            }
+            stats.record(started.elapsed());
+            continue;
         }
         // The command holds until the next one is due at the latest (next tick start plus
         // the plan budget), plus a fifth of a period for delivery and scheduling jitter: a

@@ -21,6 +21,9 @@ pub enum CameraMode {
 /// Where camera frames go.
 pub struct CameraOut {
     pixels: Option<(FrameRenderer, FramePublisher)>,
+    /// While the camera is stuck: the image it keeps sending.
+    frozen: Option<Vec<u8>>,
+    freeze: bool,
 }
 
 impl CameraOut {
@@ -42,7 +45,19 @@ impl CameraOut {
                 FramePublisher::create(bus)?,
             )),
         };
-        Ok(Self { pixels })
+        Ok(Self {
+            pixels,
+            frozen: None,
+            freeze: false,
+        })
+    }
+
+    /// Sticks the camera (it repeats its next image until unstuck) or unsticks it.
+    pub fn set_frozen(&mut self, frozen: bool) {
+        self.freeze = frozen;
+        if !frozen {
+            self.frozen = None;
+        }
     }
 
     /// Sends one camera frame: `obs` (already stamped) as it is, or the rendered image of
@@ -60,6 +75,12 @@ impl CameraOut {
         // Out of every view: a hidden payload is simply not drawn.
         let away = Vector3::new(1e6, 0.0, 0.0);
         let (image, _) = renderer.render(payload_m.unwrap_or(&away));
+        // Rendered either way, so the noise stream stays where it would be.
+        let rgb: &[u8] = match (&mut self.frozen, self.freeze) {
+            (Some(stuck), true) => stuck,
+            (None, true) => self.frozen.insert(image.rgb.clone()),
+            (_, false) => &image.rgb,
+        };
         let mut h = FrameHeader {
             frame_seq: obs.frame_seq,
             width_px: image.width_px,
@@ -69,7 +90,7 @@ impl CameraOut {
         };
         h.header.step = obs.header.step;
         h.header.stamp_ns = obs.header.stamp_ns;
-        frames.send(h, &image.rgb)?;
+        frames.send(h, rgb)?;
         Ok(())
     }
 }

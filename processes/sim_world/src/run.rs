@@ -50,6 +50,11 @@ pub struct SimWorldConfig {
     /// Pickups and dropoffs during the flight, in time order.
     #[serde(default)]
     pub payload_events: Vec<PayloadEvent>,
+    /// Intervals `[start_s, end_s]` of world time (as `world.occlusions`) in which the
+    /// camera is stuck: it sends the same image again and again, with fresh stamps
+    /// ("pixels" only).
+    #[serde(default)]
+    pub frozen_frames: Vec<[f64; 2]>,
 }
 
 /// `[[sim_world.payload_events]]`: the payload changes at a time of the flight.
@@ -98,9 +103,71 @@ pub struct LinkModeConfig {
     /// Percentage of sent datagrams reordered.
     #[serde(default)]
     pub reorder_pct: f64,
-    /// Delay of every sent datagram, in milliseconds.
+    /// Delay of every datagram, each direction, in milliseconds.
     #[serde(default)]
     pub delay_ms: u64,
+    /// Other faults over intervals of the flight, instead of the ones above.
+    #[serde(default)]
+    pub faults: Vec<LinkFaultWindow>,
+}
+
+/// `[[sim_world.link.faults]]`: the link's faults from `from_s` to `to_s` seconds after
+/// take-off (world time of link mode).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkFaultWindow {
+    /// Start, seconds after take-off.
+    pub from_s: f64,
+    /// End, seconds after take-off.
+    pub to_s: f64,
+    /// Percentage of datagrams lost, each direction.
+    #[serde(default)]
+    pub loss_pct: f64,
+    /// Percentage of sent datagrams duplicated.
+    #[serde(default)]
+    pub duplicate_pct: f64,
+    /// Percentage of sent datagrams reordered.
+    #[serde(default)]
+    pub reorder_pct: f64,
+    /// Delay of every datagram, each direction, in milliseconds.
+    #[serde(default)]
+    pub delay_ms: u64,
+    /// The drone sends nothing (it still obeys what it hears).
+    #[serde(default)]
+    pub silent: bool,
+}
+
+impl LinkModeConfig {
+    /// The faults outside every window.
+    fn base_faults(&self) -> Faults {
+        Faults {
+            loss_pct: self.loss_pct,
+            delay: Duration::from_millis(self.delay_ms),
+            duplicate_pct: self.duplicate_pct,
+            reorder_pct: self.reorder_pct,
+            silent: false,
+        }
+    }
+
+    /// The faults in force `t_s` seconds after take-off.
+    fn faults_at(&self, t_s: f64) -> Faults {
+        self.faults
+            .iter()
+            .find(|w| (w.from_s..w.to_s).contains(&t_s))
+            .map_or_else(|| self.base_faults(), LinkFaultWindow::faults)
+    }
+}
+
+impl LinkFaultWindow {
+    fn faults(&self) -> Faults {
+        Faults {
+            loss_pct: self.loss_pct,
+            delay: Duration::from_millis(self.delay_ms),
+            duplicate_pct: self.duplicate_pct,
+            reorder_pct: self.reorder_pct,
+            silent: self.silent,
+        }
+    }
 }
 
 fn default_wait_for_planner_s() -> f64 {
@@ -125,6 +192,39 @@ impl SimWorldConfig {
                     .invalid(key, "must be a number of seconds >= 0")
                     .into());
             }
+        }
+        let interval = |[a, b]: [f64; 2]| a.is_finite() && b.is_finite() && 0.0 <= a && a <= b;
+        if let Some(w) = cfg.frozen_frames.iter().find(|w| !interval(**w)) {
+            return Err(mission
+                .invalid(
+                    "sim_world.frozen_frames",
+                    format!("{w:?} is not an interval of seconds [start, end]"),
+                )
+                .into());
+        }
+        if !cfg.frozen_frames.is_empty() && cfg.camera != CameraMode::Pixels {
+            return Err(mission
+                .invalid(
+                    "sim_world.frozen_frames",
+                    "needs camera = \"pixels\" (a frozen image is a rendered one)",
+                )
+                .into());
+        }
+        if let Some(link) = &cfg.link {
+            for (i, w) in link.faults.iter().enumerate() {
+                let key = format!("sim_world.link.faults[{i}]");
+                if !interval([w.from_s, w.to_s]) {
+                    return Err(mission
+                        .invalid(&key, "from_s..to_s is not an interval of seconds")
+                        .into());
+                }
+                w.faults()
+                    .validate()
+                    .map_err(|e| mission.invalid(&key, e.to_string()))?;
+            }
+            link.base_faults()
+                .validate()
+                .map_err(|e| mission.invalid("sim_world.link", e.to_string()))?;
         }
         let mut probe = SimWorld::new(cfg.world.clone(), 0)
             .map_err(|e| mission.invalid("sim_world.world", e.to_string()))?;
@@ -342,6 +442,7 @@ fn realtime(
                 let observation = &mut ports.observation;
                 let mut on_frame = |frame: &PayloadObservation, payload: Option<&Vector3<f64>>| {
                     let mut f = *frame;
+                    camera.set_frozen(frozen_at(&cfg.frozen_frames, f.frame_stamp_ns));
                     f.header.step = step(f.frame_stamp_ns);
                     f.header.stamp_ns = stamp(f.frame_stamp_ns);
                     f.frame_stamp_ns = f.header.stamp_ns;
@@ -444,12 +545,7 @@ fn link(
     ecfg.state_to = link_cfg.state_to;
     ecfg.world = cfg.world.clone();
     ecfg.seed = seed;
-    ecfg.faults = Faults {
-        loss_pct: link_cfg.loss_pct,
-        delay: Duration::from_millis(link_cfg.delay_ms),
-        duplicate_pct: link_cfg.duplicate_pct,
-        reorder_pct: link_cfg.reorder_pct,
-    };
+    ecfg.faults = link_cfg.base_faults();
     let mut emulator =
         TelloEmulator::bind(ecfg).context("sim_world.link: starting the emulated Tello")?;
     println!("tello emulator listening on {}", emulator.local_addr()?);
@@ -461,9 +557,15 @@ fn link(
     let mut offset_ns: Option<u64> = None;
     let mut next_truth_ns = 0;
     let mut frames = Vec::new();
+    let mut was_hovering = true;
     while !shutdown.requested() {
         let started = Instant::now();
         frames.clear();
+        let faults = link_cfg.faults_at(emulator.world().time_ns() as f64 * 1e-9);
+        if faults != emulator.faults() {
+            println!("sim_world link: faults now {faults:?}");
+            emulator.set_faults(faults)?;
+        }
         emulator.poll(|f, p| frames.push((*f, p.copied())));
         let world = emulator.world();
         let t = world.time_ns();
@@ -485,15 +587,25 @@ fn link(
             o.header.stamp_ns = f.frame_stamp_ns + offset;
             o.header.step = o.header.stamp_ns / period_ns;
             o.frame_stamp_ns = o.header.stamp_ns;
+            camera.set_frozen(frozen_at(&cfg.frozen_frames, f.frame_stamp_ns));
             camera.frame(&mut ports.observation, &o, payload.as_ref())?;
         }
-        if t >= next_truth_ns {
+        // The drone flies its sticks: centred is hovering (the link's failsafe, or a zero
+        // command), recorded at the change as well as every period.
+        let rc = emulator.rc();
+        let hovering = rc[..3] == [0; 3];
+        if t >= next_truth_ns || hovering != was_hovering {
             let mut m = world.ground_truth((t + offset) / period_ns);
             m.header.stamp_ns = t + offset;
+            m.command = [rc[0], rc[1], rc[2]].map(|v| f32::from(v) / 100.0);
+            m.hovering = u8::from(hovering);
             ports.truth.send(m)?;
-            next_truth_ns += period_ns;
-            summary.ticks += 1;
+            if t >= next_truth_ns {
+                next_truth_ns += period_ns;
+                summary.ticks += 1;
+            }
         }
+        was_hovering = hovering;
         stats.record(started.elapsed());
         ports
             .health
@@ -504,10 +616,16 @@ fn link(
     }
     let e = emulator.stats();
     println!(
-        "sim_world link: {} datagrams received, {} sent, {} dropped, {} duplicated, {} reordered, {} malformed, {} auto-landings",
-        e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.auto_landings
+        "sim_world link: {} datagrams received, {} sent, {} dropped, {} duplicated, {} reordered, {} malformed, {} silenced, {} auto-landings",
+        e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.silenced, e.auto_landings
     );
     Ok(summary)
+}
+
+/// Whether world time `t_ns` is in one of the `frozen_frames` intervals.
+fn frozen_at(intervals: &[[f64; 2]], t_ns: u64) -> bool {
+    let t_s = t_ns as f64 * 1e-9;
+    intervals.iter().any(|w| (w[0]..w[1]).contains(&t_s))
 }
 
 /// The payload events still to come.

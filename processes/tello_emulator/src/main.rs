@@ -65,6 +65,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         delay: Duration::from_millis(cli.delay_ms),
         duplicate_pct: cli.duplicate_pct,
         reorder_pct: cli.reorder_pct,
+        silent: false,
     };
     if let Some(l) = cli.string_length_m {
         cfg.world.drone.string_length_m = l;

@@ -169,7 +169,8 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         ),
     }
     // The battery from the state stream (10 Hz once in SDK mode), else by asking.
-    let battery = match first_state(&mut client, &mut events, Duration::from_secs(2), stop) {
+    let first = first_state(&mut client, &mut events, Duration::from_secs(2), stop);
+    let battery = match first {
         Some(state) => Some(f64::from(state.battery_pct)),
         None => client
             .request(
@@ -185,7 +186,18 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let mut flight = FlightState::Landed;
-    if cfg.takeoff {
+    // A link restarted mid-flight (it crashed, or was killed) finds the drone up: it takes
+    // over where it is. A second `takeoff` would be refused, and hovering is the safe state.
+    let airborne = first.is_some_and(|s| s.height_cm >= AIRBORNE_CM);
+    if airborne {
+        tracing::warn!(
+            ?battery,
+            "the drone is airborne already (a restarted link): taking over, no take-off"
+        );
+        println!("tello_link: drone airborne at start, taking over");
+        client.send_rc(HOVER)?;
+        flight = FlightState::Flying;
+    } else if cfg.takeoff {
         match battery {
             Some(b) if b < cfg.min_battery_pct => bail!(
                 "battery at {b}% is below tello_link.min_battery_pct = {}%: refusing to take off",
