@@ -84,16 +84,9 @@ for p in logger "${processes[@]}"; do
     [ -x "$bindir/$p" ] || { echo "launch.sh: process '$p' is not built in $bindir" >&2; exit 2; }
 done
 
-# A mission that flies a learned model trains it on first run: datasets from the simulator
-# (data/collect-*.mcap, reused if present), then the model, cached where the mission says.
-if [ -n "$model" ] && [ ! -f "$model" ]; then
-    echo "launch.sh: no model at $model: collecting data and training one (once)" >&2
-    datadir="$root/data"
-    if [ ! -f "$datadir/collect-18cm-seed1.mcap" ] || [ ! -f "$datadir/collect-30cm-seed1.mcap" ]; then
-        "$bindir/sim_world" --config "$config" collect --out-dir "$datadir" --seed 1 --force
-    fi
-    "$bindir/train" --data "$datadir/collect-18cm-seed1.mcap" \
-        --data "$datadir/collect-30cm-seed1.mcap" --out "$model"
+# A mission that flies a learned model trains it on first run (cached where it says).
+if [ -n "$model" ]; then
+    "$root/scripts/ensure_model.sh" "$model" "$config" "$bindir"
 fi
 
 run_id="$(date +%Y%m%d_%H%M%S)_$$"

@@ -6,6 +6,7 @@
 //! built by `cargo build --workspace --bins` (which `scripts/test.sh` runs first).
 #![warn(missing_docs)]
 
+pub mod faults;
 pub mod mutate;
 
 use std::io::{BufRead, BufReader};

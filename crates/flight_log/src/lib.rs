@@ -16,7 +16,7 @@ mod reader;
 mod writer;
 
 pub use error::LogError;
-pub use reader::{read_log, ChannelSummary, LogMessage, LogSummary};
+pub use reader::{read_log, read_log_bytes, ChannelSummary, LogMessage, LogSummary};
 pub use writer::{ChannelId, LogWriter, RunMetadata, POINT2_SCHEMA};
 
 /// Name of the metadata record that describes the run.

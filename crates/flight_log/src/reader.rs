@@ -70,26 +70,35 @@ impl LogSummary {
 /// reported in [`LogSummary::damage`], not as an error.
 pub fn read_log(
     path: &Path,
-    mut on_message: impl FnMut(&LogMessage<'_>),
+    on_message: impl FnMut(&LogMessage<'_>),
 ) -> Result<LogSummary, LogError> {
     let bytes = std::fs::read(path).map_err(|source| LogError::Io {
         path: path.to_path_buf(),
         source,
     })?;
+    read_log_bytes(path, &bytes, on_message)
+}
+
+/// [`read_log`] on a log already in memory; `path` only names it in errors and the summary.
+pub fn read_log_bytes(
+    path: &Path,
+    bytes: &[u8],
+    mut on_message: impl FnMut(&LogMessage<'_>),
+) -> Result<LogSummary, LogError> {
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(LogError::NotMcap {
             path: path.to_path_buf(),
             reason: "it does not start with the mcap magic bytes".into(),
         });
     }
-    if let Err(reason) = check_chunk_sizes(&bytes) {
+    if let Err(reason) = check_chunk_sizes(bytes) {
         return Err(LogError::NotMcap {
             path: path.to_path_buf(),
             reason,
         });
     }
     let records = mcap::read::ChunkFlattener::new_with_options(
-        &bytes,
+        bytes,
         mcap::read::Options::IgnoreEndMagic.into(),
     )
     .map_err(|e| LogError::NotMcap {

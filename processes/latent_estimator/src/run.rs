@@ -216,8 +216,16 @@ struct Inputs {
 }
 
 /// Runs until shutdown.
+/// The estimator's nice value (0 is everyone else's).
+const ESTIMATOR_NICE: i32 = 10;
+
 pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
+    // Inference is anytime and z changes slowly: when the cores are contended, the planner
+    // and the camera must win (a late command makes the drone hover; a late z costs nothing).
+    if let Err(e) = runtime::lower_priority(ESTIMATOR_NICE) {
+        tracing::warn!("could not lower the estimator's priority: {e}");
+    }
     let file = ModelFile::load(&cfg.model)
         .with_context(|| format!("loading the model {}", cfg.model.display()))?;
     let model = file.model;

@@ -460,8 +460,10 @@ fn realtime(
             period_ns / 1_000_000
         );
     }
-    // An observation older than this is no picture of now: plan blind (hover).
-    let max_age_ns = period_ns * 2;
+    // An observation older than one period is no picture of now: plan blind (hover). A
+    // 30 Hz camera's newest frame is tens of ms old; a dead one makes the drone hover
+    // within two periods (age limit, then the next tick).
+    let max_age_ns = period_ns;
     let mut newest: Option<PayloadObservation> = None;
     let mut unusable = 0u64;
     let mut k = 0;
@@ -481,7 +483,7 @@ fn realtime(
                 planner.set_latent(&e);
             }
         }
-        // Fresh: taken within the last two periods, and not stamped in the future (a
+        // Fresh: taken within the last period, and not stamped in the future (a
         // confused clock or sender); anything else is no picture of now, so plan blind.
         let fresh = newest.filter(|o| {
             o.header.stamp_ns <= start_ns + period_ns

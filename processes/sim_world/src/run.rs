@@ -597,7 +597,6 @@ fn link(
         if t >= next_truth_ns || hovering != was_hovering {
             let mut m = world.ground_truth((t + offset) / period_ns);
             m.header.stamp_ns = t + offset;
-            m.command = [rc[0], rc[1], rc[2]].map(|v| f32::from(v) / 100.0);
             m.hovering = u8::from(hovering);
             ports.truth.send(m)?;
             if t >= next_truth_ns {

@@ -32,10 +32,15 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// Reads one dataset; every malformed message is an error naming the file, topic and step.
 pub fn read(path: &Path) -> anyhow::Result<Dataset> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    parse(path, &bytes)
+}
+
+/// [`read`] on a file's bytes; `path` names it in errors.
+pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
     let mut episodes: Vec<Vec<Tick>> = Vec::new();
     let mut pending: Option<(u64, Option<[f32; 3]>)> = None;
     let mut error: Option<anyhow::Error> = None;
-    let summary = flight_log::read_log(path, |m| {
+    let summary = flight_log::read_log_bytes(path, bytes, |m| {
         if error.is_some() {
             return;
         }
@@ -131,6 +136,6 @@ pub fn read(path: &Path) -> anyhow::Result<Dataset> {
         episodes,
         label,
         name,
-        hash: fnv1a(&bytes),
+        hash: fnv1a(bytes),
     })
 }

@@ -17,7 +17,7 @@ use mbrl::model::trainer::{train, TrainConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-mod dataset;
+use train::dataset;
 mod report;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

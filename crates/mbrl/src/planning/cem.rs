@@ -2,8 +2,9 @@
 //! `CEMOptimizer`): truncated-normal samples within the bounds, initial variance
 //! (ub − lb)²/16, momentum α on mean and variance, elite refits for a number of iterations,
 //! warm start from the previous solution shifted by one tick. Returns the elite mean, not the
-//! best sample (mbrl-lib found the latter unstable). Anytime: when the deadline passes, the
-//! mean of the last completed iteration is the answer. Allocates nothing per call.
+//! best sample (mbrl-lib found the latter unstable). Anytime: an iteration that would end past
+//! the deadline (judged by the one before it) is not started, and the mean of the last
+//! completed iteration is the answer. Allocates nothing per call.
 
 use std::time::Instant;
 
@@ -109,9 +110,9 @@ impl CemOptimizer {
         &self.mean
     }
 
-    /// Optimises `objective` from the current distribution, stopping at `deadline` after
-    /// the iteration in progress is abandoned; the solution is then the last completed
-    /// iteration's mean.
+    /// Optimises `objective` from the current distribution. No iteration starts at or after
+    /// `deadline`, nor one that would end after it if it took as long as the previous one;
+    /// the solution is the last completed iteration's mean.
     pub fn optimize(
         &mut self,
         objective: &mut impl Objective,
@@ -125,8 +126,10 @@ impl CemOptimizer {
             iterations: 0,
             budget_exhausted: false,
         };
+        let mut last_iteration = std::time::Duration::ZERO;
         for _ in 0..self.cfg.iterations {
-            if deadline.is_some_and(|d| Instant::now() >= d) {
+            let started = Instant::now();
+            if deadline.is_some_and(|d| started + last_iteration >= d) {
                 outcome.budget_exhausted = true;
                 break;
             }
@@ -178,6 +181,7 @@ impl CemOptimizer {
                 .sum::<f32>()
                 / elites as f32;
             outcome.iterations += 1;
+            last_iteration = started.elapsed();
         }
         outcome
     }

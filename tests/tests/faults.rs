@@ -1,0 +1,187 @@
+//! Rows of the fault matrix (`harness::faults`, all of it in `scripts/faults.sh`), with the
+//! failsafes' requirements asserted: the real-drone path (rendered camera, real tracker,
+//! emulated Tello over loopback UDP, real tello_link) under a stopped planner, a killed and
+//! restarted link, a frozen camera, a silent drone, and a planner killed for good. The PID
+//! controller flies, so no model needs training.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use harness::faults::{self, Outcome, Scenario};
+use harness::{bin_dir, workspace_root, TempDir};
+
+/// `config/sim_rig.toml` as the tests fly it: PID, no estimator (no model to train).
+fn base(dir: &Path) -> PathBuf {
+    let rig = std::fs::read_to_string(workspace_root().join("config/sim_rig.toml")).unwrap();
+    let mut m: toml::Table = rig.parse().unwrap();
+    let patch: toml::Table = format!(
+        r#"[launch]
+processes = ["logger", "sim_world", "camera_tracker", "mpc_planner", "tello_link"]
+
+[bus]
+iceoryx2_config = "{}"
+
+[mpc_planner]
+controller = "pid"
+path = "circle"
+"#,
+        workspace_root().join("config/iceoryx2.toml").display()
+    )
+    .parse()
+    .unwrap();
+    for (k, v) in patch {
+        match (m.get_mut(&k).and_then(|t| t.as_table_mut()), v) {
+            (Some(t), toml::Value::Table(p)) => t.extend(p),
+            (_, v) => {
+                m.insert(k, v);
+            }
+        }
+    }
+    if let Some(p) = m.get_mut("mpc_planner").and_then(|t| t.as_table_mut()) {
+        p.remove("model");
+    }
+    m.remove("latent_estimator");
+    let path = dir.join("base.toml");
+    std::fs::write(&path, toml::to_string(&m).unwrap()).unwrap();
+    path
+}
+
+fn run(name: &str) -> (Scenario, Outcome, TempDir) {
+    let tmp = TempDir::new(name).unwrap();
+    let scenario = faults::matrix()
+        .into_iter()
+        .find(|s| s.name == name)
+        .unwrap();
+    let base = base(tmp.path());
+    let o = faults::run(&scenario, &base, &tmp.path().join("run"), &bin_dir()).unwrap();
+    (scenario, o, tmp)
+}
+
+/// Context for a failed assertion: the outcome and what the processes warned about.
+fn why(o: &Outcome) -> String {
+    let mut s = format!("{o:#?}\n");
+    for p in faults::PROCESSES {
+        s.push_str(&format!(
+            "--- {p}:\n{}\n",
+            faults::stderr_of(&o.work_dir, p)
+        ));
+    }
+    s
+}
+
+/// Nothing else exited, everything stopped cleanly, and the log holds what the bus carried.
+fn assert_contained(o: &Outcome) {
+    assert!(o.unexpected_exits.is_empty(), "{}", why(o));
+    assert!(o.clean_stop, "{}", why(o));
+    assert!(o.log_lost_s <= 1.0, "{}", why(o));
+}
+
+#[test]
+fn a_stopped_planner_makes_the_drone_hover_and_sigcont_resumes_the_flight() {
+    let (_, o, _tmp) = run("stop-mpc_planner");
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
+    assert!(
+        hover <= 0.5,
+        "hover {hover:.3} s after SIGSTOP: {}",
+        why(&o)
+    );
+    let back = o
+        .to_recover_s
+        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
+    assert!(
+        back <= 2.0,
+        "recovered {back:.3} s after SIGCONT: {}",
+        why(&o)
+    );
+    assert_eq!(
+        o.commands_during.0,
+        0,
+        "a stopped planner published: {}",
+        why(&o)
+    );
+    assert!(o.landed_after_s.is_none(), "{}", why(&o));
+    assert_contained(&o);
+}
+
+#[test]
+fn a_restarted_link_takes_over_the_airborne_drone_without_a_second_take_off() {
+    let (_, o, _tmp) = run("kill-tello_link");
+    // A Tello holds its last rc, so the drone flies on through the 2 s without a link; the
+    // restarted link finds it airborne and takes over.
+    assert!(
+        o.notes
+            .iter()
+            .any(|n| n.contains("drone airborne at start, taking over")),
+        "{}",
+        why(&o)
+    );
+    assert!(o.landed_after_s.is_none(), "{}", why(&o));
+    let back = o
+        .to_recover_s
+        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
+    assert!(back <= 2.0, "{}", why(&o));
+    assert_contained(&o);
+}
+
+#[test]
+fn a_frozen_camera_is_caught_by_the_tracker_and_the_drone_hovers_until_it_thaws() {
+    let (_, o, _tmp) = run("camera-frozen");
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
+    assert!(
+        hover <= 0.5,
+        "hover {hover:.3} s into the freeze: {}",
+        why(&o)
+    );
+    assert!(o.hovering_share >= 0.8, "{}", why(&o));
+    let back = o
+        .to_recover_s
+        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
+    assert!(back <= 2.0, "{}", why(&o));
+    // Nothing was planned from a stale picture.
+    assert!(o.commands_during.0 <= 2, "{}", why(&o));
+    let tracker = o
+        .notes
+        .iter()
+        .find(|n| n.contains("repeated frames"))
+        .unwrap();
+    assert!(!tracker.contains(" 0 repeated frames"), "{tracker}");
+    assert_contained(&o);
+}
+
+#[test]
+fn a_silent_drone_is_flown_on_and_the_link_reconnects() {
+    let (_, o, _tmp) = run("link-silent");
+    // The drone still hears: the rc stream flies it; nothing exits, nothing lands.
+    assert!(o.hovering_share <= 0.2, "{}", why(&o));
+    assert!(o.landed_after_s.is_none(), "{}", why(&o));
+    let emulator = o.notes.iter().find(|n| n.contains("silenced")).unwrap();
+    assert!(!emulator.contains(" 0 silenced"), "{emulator}");
+    assert_contained(&o);
+}
+
+#[test]
+fn a_planner_killed_for_good_hovers_the_drone_then_the_link_lands_it() {
+    let (_, o, _tmp) = run("kill-mpc_planner-for-good");
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
+    assert!(
+        hover <= 0.5,
+        "hover {hover:.3} s after kill -9: {}",
+        why(&o)
+    );
+    // tello_link.land_after_s = 3 of silence (counted from the last command's deadline).
+    let landed = o
+        .landed_after_s
+        .unwrap_or_else(|| panic!("not landed: {}", why(&o)));
+    assert!(
+        (3.0..=4.5).contains(&landed),
+        "landed after {landed:.2} s: {}",
+        why(&o)
+    );
+    assert_contained(&o);
+}
