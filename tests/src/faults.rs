@@ -16,15 +16,15 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use runtime::{Bus, BusConfig};
 use shared_types::topics::{SIM_GROUND_TRUTH, VELOCITY_COMMAND};
 use shared_types::CommandSource;
 
-use crate::{bin_dir, ChildGuard, DomainGuard};
+use crate::mission_patch::{toml_path, write_patched};
+use crate::process_set::ProcessSet;
+use crate::{bin_dir, DomainGuard, HarnessError};
 
 /// Seconds after take-off at which every fault starts (the track is stable, the estimator
 /// has a window, the planner follows the path).
@@ -280,41 +280,11 @@ pub struct Outcome {
     pub work_dir: PathBuf,
 }
 
-/// Why a scenario could not be run (not a failsafe's failure: those are in [`Outcome`]).
-#[derive(Debug)]
-pub struct RunError(pub String);
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
+fn err(context: &str, e: impl std::fmt::Display) -> HarnessError {
+    HarnessError(format!("{context}: {e}"))
 }
 
-impl std::error::Error for RunError {}
-
-fn err(context: &str, e: impl std::fmt::Display) -> RunError {
-    RunError(format!("{context}: {e}"))
-}
-
-/// Deep-merges `patch` into `base` (tables merge; everything else is replaced; arrays of
-/// tables are appended to).
-fn merge(base: &mut toml::Table, patch: toml::Table) {
-    for (k, v) in patch {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(p)) => merge(b, p),
-            (Some(toml::Value::Array(b)), toml::Value::Array(p))
-                if p.iter().all(toml::Value::is_table) =>
-            {
-                b.extend(p)
-            }
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
-}
-
-fn free_udp_port() -> Result<u16, RunError> {
+fn free_udp_port() -> Result<u16, HarnessError> {
     std::net::UdpSocket::bind("127.0.0.1:0")
         .and_then(|s| s.local_addr())
         .map(|a| a.port())
@@ -322,45 +292,22 @@ fn free_udp_port() -> Result<u16, RunError> {
 }
 
 /// Writes the scenario's mission: `base` (a mission file of the real-drone path, such as
-/// `config/sim_rig.toml`) with its relative paths made absolute, this run's prefix and
-/// loopback ports, and the scenario's patch. Returns it and its `[launch] processes`.
+/// `config/sim_rig.toml`) with this run's prefix, logger directory and loopback ports, and
+/// the scenario's patch. Returns it and its `[launch] processes`.
 fn write_mission(
     base: &Path,
     scenario: &Scenario,
     prefix: &str,
     dir: &Path,
-) -> Result<(PathBuf, Vec<String>), RunError> {
-    let text = std::fs::read_to_string(base).map_err(|e| err(&base.display().to_string(), e))?;
-    let mut m: toml::Table = text
-        .parse()
-        .map_err(|e| err(&base.display().to_string(), e))?;
-    let base_dir = base.parent().unwrap_or(Path::new("."));
-    let absolute = |v: &mut toml::Value| {
-        if let Some(s) = v.as_str() {
-            *v = toml::Value::String(base_dir.join(s).display().to_string());
-        }
-    };
-    for (section, key) in [
-        ("bus", "iceoryx2_config"),
-        ("latent_estimator", "model"),
-        ("mpc_planner", "model"),
-    ] {
-        if let Some(v) = m
-            .get_mut(section)
-            .and_then(|s| s.as_table_mut())
-            .and_then(|s| s.get_mut(key))
-        {
-            absolute(v);
-        }
-    }
+) -> Result<(PathBuf, Vec<String>), HarnessError> {
     let (drone, state) = (free_udp_port()?, free_udp_port()?);
     let from = FAULT_AT_S;
     let to = FAULT_AT_S + scenario.fault_len_s();
     let mut patch = format!(
-        "[bus]\nprefix = \"{prefix}\"\n\n[logger]\ndir = \"{}\"\n\n\
+        "[bus]\nprefix = \"{prefix}\"\n\n[logger]\ndir = {}\n\n\
          [sim_world.link]\nlisten = \"127.0.0.1:{drone}\"\nstate_to = \"127.0.0.1:{state}\"\n\n\
          [tello_link]\ndrone = \"127.0.0.1:{drone}\"\nstate_bind = \"127.0.0.1:{state}\"\n\n",
-        dir.display()
+        toml_path(dir)
     );
     if let Fault::Mission { patch: p, .. } = &scenario.fault {
         patch.push_str(
@@ -368,125 +315,17 @@ fn write_mission(
                 .replace("{to}", &format!("{to:.2}")),
         );
     }
-    let patch: toml::Table = patch
-        .parse()
-        .map_err(|e| err(&format!("the patch of {}", scenario.name), e))?;
-    merge(&mut m, patch);
-    let processes: Vec<String> = m
-        .get("launch")
-        .and_then(|l| l.get("processes"))
-        .and_then(|p| p.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|p| p.as_str().map(str::to_owned))
-                .collect()
-        })
-        .unwrap_or_default();
+    let path = dir.join("mission.toml");
+    let processes = write_patched(base, &patch, &path)?;
     if processes.first().map(String::as_str) != Some("logger")
         || !processes.iter().any(|p| p == "sim_world")
     {
-        return Err(RunError(format!(
+        return Err(HarnessError(format!(
             "{}: [launch] processes must start with the logger and include sim_world",
             base.display()
         )));
     }
-    let path = dir.join("mission.toml");
-    std::fs::write(&path, toml::to_string(&m).map_err(|e| err("mission", e))?)
-        .map_err(|e| err(&path.display().to_string(), e))?;
     Ok((path, processes))
-}
-
-/// A line a process printed, when it was read.
-#[derive(Debug, Clone)]
-struct Line {
-    at_ns: u64,
-    process: &'static str,
-    text: String,
-}
-
-/// One running process of the run.
-struct Proc {
-    name: &'static str,
-    guard: ChildGuard,
-    /// When it exited on its own, and how.
-    exited: Option<(u64, String)>,
-}
-
-struct Run<'a> {
-    mission: PathBuf,
-    dir: PathBuf,
-    prefix: String,
-    procs: Vec<Proc>,
-    lines: Arc<Mutex<Vec<Line>>>,
-    logs: Vec<PathBuf>,
-    bin: &'a Path,
-}
-
-impl Run<'_> {
-    fn spawn(&mut self, name: &'static str) -> Result<(), RunError> {
-        let mut cmd = Command::new(self.bin.join(name));
-        cmd.arg("--config")
-            .arg(&self.mission)
-            .arg("--prefix")
-            .arg(&self.prefix);
-        if name == "logger" {
-            let log = self.dir.join(format!("run-{}.mcap", self.logs.len() + 1));
-            cmd.arg("--output").arg(&log);
-            self.logs.push(log);
-        }
-        let n = self.procs.iter().filter(|p| p.name == name).count();
-        let stderr = std::fs::File::create(self.dir.join(format!("{name}-{n}.stderr")))
-            .map_err(|e| err("stderr file", e))?;
-        cmd.stderr(Stdio::from(stderr));
-        let mut guard = ChildGuard::spawn(name, &mut cmd).map_err(|e| err(name, e))?;
-        if let Some(out) = guard.stdout_lines() {
-            let lines = Arc::clone(&self.lines);
-            std::thread::spawn(move || {
-                for text in out.map_while(Result::ok) {
-                    if let Ok(mut l) = lines.lock() {
-                        l.push(Line {
-                            at_ns: runtime::monotonic_ns(),
-                            process: name,
-                            text,
-                        });
-                    }
-                }
-            });
-        }
-        self.procs.push(Proc {
-            name,
-            guard,
-            exited: None,
-        });
-        Ok(())
-    }
-
-    /// The live instance of `name`.
-    fn live(&mut self, name: &str) -> Option<&mut Proc> {
-        self.procs
-            .iter_mut()
-            .rev()
-            .find(|p| p.name == name && p.exited.is_none())
-    }
-
-    /// Notes every process that has exited since the last look.
-    fn reap(&mut self) {
-        for p in &mut self.procs {
-            if p.exited.is_none() {
-                if let Some(status) = p.guard.wait_timeout(Duration::ZERO) {
-                    p.exited = Some((runtime::monotonic_ns(), status.to_string()));
-                }
-            }
-        }
-    }
-
-    fn printed(&self, process: &str, needle: &str) -> Option<u64> {
-        let lines = self.lines.lock().ok()?;
-        lines
-            .iter()
-            .find(|l| l.process == process && l.text.contains(needle))
-            .map(|l| l.at_ns)
-    }
 }
 
 /// A ground-truth sample as the observer saw it.
@@ -503,7 +342,7 @@ pub fn run(
     base: &Path,
     work_dir: &Path,
     bin: &Path,
-) -> Result<Outcome, RunError> {
+) -> Result<Outcome, HarnessError> {
     let domain = DomainGuard::new(&format!("flt_{}", scenario.name.len()));
     let _ = std::fs::remove_dir_all(work_dir);
     std::fs::create_dir_all(work_dir).map_err(|e| err(&work_dir.display().to_string(), e))?;
@@ -512,14 +351,14 @@ pub fn run(
         .iter()
         .map(|p| {
             PROCESSES.iter().copied().find(|q| q == p).ok_or_else(|| {
-                RunError(format!(
+                HarnessError(format!(
                     "[launch] processes: {p} is no process of the real-drone path"
                 ))
             })
         })
         .collect::<Result<_, _>>()?;
     if let Some(p) = scenario.process().filter(|p| !processes.contains(p)) {
-        return Err(RunError(format!(
+        return Err(HarnessError(format!(
             "{}: {p} is not in the mission's processes",
             scenario.name
         )));
@@ -532,17 +371,9 @@ pub fn run(
     let commands = bus
         .subscriber(VELOCITY_COMMAND, 512)
         .map_err(|e| err("observer", e))?;
-    let mut run = Run {
-        mission,
-        dir: work_dir.to_path_buf(),
-        prefix: domain.prefix().to_owned(),
-        procs: Vec::new(),
-        lines: Arc::new(Mutex::new(Vec::new())),
-        logs: Vec::new(),
-        bin,
-    };
+    let mut run = ProcessSet::new(&mission, domain.prefix(), work_dir, bin, &[]);
     for &p in &processes {
-        run.spawn(p)?;
+        run.spawn(p).map_err(|e| err(p, e))?;
         if p == "logger" {
             // Let it subscribe before anything is published.
             std::thread::sleep(Duration::from_millis(300));
@@ -585,7 +416,7 @@ pub fn run(
         let now = runtime::monotonic_ns();
         let Some(origin) = origin_ns else {
             if started.elapsed() > Duration::from_secs(30) {
-                return Err(RunError(
+                return Err(HarnessError(
                     "the drone never took off (no ground truth in 30 s)".into(),
                 ));
             }
@@ -623,7 +454,7 @@ pub fn run(
                         process,
                         restart: true,
                     } => {
-                        run.spawn(process)?;
+                        run.spawn(process).map_err(|e| err(process, e))?;
                         if let Some((down, _)) = logger_down.filter(|_| *process == "logger") {
                             // Allow the restarted logger a second to open and subscribe.
                             logger_down = Some((down, now + 1_000_000_000));
@@ -650,26 +481,14 @@ pub fn run(
             break;
         }
         if started.elapsed() > Duration::from_secs(120) {
-            return Err(RunError("the scenario did not end within 120 s".into()));
+            return Err(HarnessError("the scenario did not end within 120 s".into()));
         }
     }
 
     // Stop the rest as launch.sh does: SIGINT in reverse start order, 3 s each.
     let stopping_ns = runtime::monotonic_ns();
-    let mut clean = true;
-    for name in processes.iter().rev() {
-        if let Some(p) = run.live(name) {
-            p.guard.signal(libc::SIGCONT);
-            p.guard.signal(libc::SIGINT);
-            match p.guard.wait_timeout(Duration::from_secs(3)) {
-                Some(s) if s.success() => {}
-                _ => {
-                    clean = false;
-                    p.guard.kill();
-                }
-            }
-        }
-    }
+    let order: Vec<&str> = processes.iter().rev().copied().collect();
+    let clean = run.stop(&order);
     // The observer takes what was still in flight.
     let _ = truth.drain(|t| truth_seen.push((t.header.stamp_ns, t.header.step)));
     let _ = commands.drain(|c| commands_seen.push((c.header.stamp_ns, c.header.step)));
@@ -762,7 +581,10 @@ pub fn run(
     let mut unexpected_exits = Vec::new();
     for p in &run.procs {
         let Some((at, how)) = &p.exited else { continue };
-        if Some(p.name) == faulted && *at <= t1 {
+        if *at >= stopping_ns {
+            continue; // stopped by us at the end
+        }
+        if Some(p.name.as_str()) == faulted && *at <= t1 {
             continue;
         }
         if p.name == "sim_world" && landed_at.is_some_and(|l| l <= *at) {
@@ -778,21 +600,13 @@ pub fn run(
             unexpected_exits.push(format!("{} ({how}) before the fault", p.name));
         }
     }
-    let notes = run
-        .lines
-        .lock()
-        .map(|l| {
-            l.iter()
-                .filter(|l| {
-                    l.text.starts_with("tello_link:")
-                        || l.text.starts_with("camera_tracker:")
-                        || l.text.contains("datagrams received")
-                        || l.text.contains("landed")
-                })
-                .map(|l| format!("{}: {}", l.process, l.text))
-                .collect()
-        })
-        .unwrap_or_default();
+    let notes = run.lines_where(|l| {
+        l.text.starts_with("tello_link:")
+            || l.text.starts_with("camera_tracker:")
+            || l.text.contains("datagrams received")
+            || l.text.contains("landed")
+            || l.text.contains("taking over")
+    });
     drop((truth, commands, bus));
     drop(run);
     Ok(Outcome {

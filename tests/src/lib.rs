@@ -7,13 +7,28 @@
 #![warn(missing_docs)]
 
 pub mod faults;
+pub mod mission_patch;
 pub mod mutate;
+pub mod process_set;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
+
+/// Why a harness run (fault matrix, soak) could not be carried out: not a finding about the
+/// system under test, which the run's report holds.
+#[derive(Debug)]
+pub struct HarnessError(pub String);
+
+impl std::fmt::Display for HarnessError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for HarnessError {}
 
 /// A unique iceoryx2 prefix for one test: the test's tag, the process id and a counter.
 pub fn unique_prefix(tag: &str) -> String {

@@ -8,41 +8,23 @@
 use std::path::{Path, PathBuf};
 
 use harness::faults::{self, Outcome, Scenario};
+use harness::mission_patch::write_patched;
 use harness::{bin_dir, workspace_root, TempDir};
 
 /// `config/sim_rig.toml` as the tests fly it: PID, no estimator (no model to train).
 fn base(dir: &Path) -> PathBuf {
-    let rig = std::fs::read_to_string(workspace_root().join("config/sim_rig.toml")).unwrap();
-    let mut m: toml::Table = rig.parse().unwrap();
-    let patch: toml::Table = format!(
+    let path = dir.join("base.toml");
+    write_patched(
+        &workspace_root().join("config/sim_rig.toml"),
         r#"[launch]
 processes = ["logger", "sim_world", "camera_tracker", "mpc_planner", "tello_link"]
 
-[bus]
-iceoryx2_config = "{}"
-
 [mpc_planner]
 controller = "pid"
-path = "circle"
 "#,
-        workspace_root().join("config/iceoryx2.toml").display()
+        &path,
     )
-    .parse()
     .unwrap();
-    for (k, v) in patch {
-        match (m.get_mut(&k).and_then(|t| t.as_table_mut()), v) {
-            (Some(t), toml::Value::Table(p)) => t.extend(p),
-            (_, v) => {
-                m.insert(k, v);
-            }
-        }
-    }
-    if let Some(p) = m.get_mut("mpc_planner").and_then(|t| t.as_table_mut()) {
-        p.remove("model");
-    }
-    m.remove("latent_estimator");
-    let path = dir.join("base.toml");
-    std::fs::write(&path, toml::to_string(&m).unwrap()).unwrap();
     path
 }
 
@@ -160,6 +142,9 @@ fn a_silent_drone_is_flown_on_and_the_link_reconnects() {
     assert!(o.landed_after_s.is_none(), "{}", why(&o));
     let emulator = o.notes.iter().find(|n| n.contains("silenced")).unwrap();
     assert!(!emulator.contains(" 0 silenced"), "{emulator}");
+    // The link noticed: no state packet for a second means the link is reported lost.
+    let link = faults::stderr_of(&o.work_dir, "tello_link");
+    assert!(link.contains("no state packet"), "{link}");
     assert_contained(&o);
 }
 
