@@ -121,6 +121,10 @@ pub fn matrix() -> Vec<Scenario> {
                 "flight unaffected (the planner keeps the last z); estimates resume",
                 "flight unaffected",
             ),
+            "camera_tracker" => (
+                "hover ≤ 0.5 s (no fresh picture); recovery ≤ 2 s after the restart",
+                "hover ≤ 0.5 s; recovery ≤ 2 s after SIGCONT",
+            ),
             "tello_link" => (
                 "the drone flies its last rc (a Tello holds it); the restarted link takes over (no take-off)",
                 "the drone flies its last rc for 2 s; then the link resumes",
@@ -258,6 +262,9 @@ pub struct Outcome {
     pub to_hover_s: Option<f64>,
     /// Share of the fault's ground-truth samples in which the drone hovered.
     pub hovering_share: f64,
+    /// Share of the fault's ground-truth samples in which the drone flew one of the
+    /// planner's last three commands.
+    pub flying_commanded_share: f64,
     /// Seconds from the end of the fault to flying on commands again (`Some(0.0)` when it
     /// never stopped); `None`: not within the watch.
     pub to_recover_s: Option<f64>,
@@ -333,6 +340,8 @@ fn write_mission(
 struct Sample {
     stamp_ns: u64,
     hovering: bool,
+    /// The sticks flown, normalised.
+    command: [f32; 3],
 }
 
 /// Runs `scenario` on the mission `base`, its files in `work_dir` (created), processes from
@@ -384,6 +393,7 @@ pub fn run(
     let mut truth_seen: Vec<(u64, u64)> = Vec::new();
     let mut commands_seen: Vec<(u64, u64)> = Vec::new();
     let mut planned: Vec<(u64, bool)> = Vec::new();
+    let mut sent: Vec<(u64, [f32; 3])> = Vec::new();
     let mut origin_ns: Option<u64> = None;
     let started = Instant::now();
     let fault_len_ns = (scenario.fault_len_s() * 1e9) as u64;
@@ -401,6 +411,7 @@ pub fn run(
                 samples.push(Sample {
                     stamp_ns: t.header.stamp_ns,
                     hovering: t.hovering == 1,
+                    command: t.command,
                 });
                 truth_seen.push((t.header.stamp_ns, t.header.step));
             }
@@ -410,6 +421,11 @@ pub fn run(
             planned.push((
                 c.header.stamp_ns,
                 c.source() == Some(CommandSource::Planner),
+            ));
+            // What the drone should fly once it arrives (stamped at its tick's start).
+            sent.push((
+                c.header.stamp_ns,
+                [c.vx, c.vy, c.vz].map(|v| v.clamp(-1.0, 1.0)),
             ));
         });
         run.reap();
@@ -495,7 +511,12 @@ pub fn run(
     std::thread::sleep(Duration::from_millis(100));
 
     let t0 = fault_started.unwrap_or(u64::MAX);
-    let t1 = fault_ended.unwrap_or(t0);
+    // The fault's end; a run cut short (the drone landed) ends it at the stop. A kill for
+    // good lasts to the end of the run.
+    let t1 = match scenario.fault {
+        Fault::Kill { restart: false, .. } => stopping_ns,
+        _ => fault_ended.unwrap_or_else(|| t0.saturating_add(fault_len_ns).min(stopping_ns)),
+    };
     let secs = |ns: u64| ns as f64 * 1e-9;
     // Hover: during the fault, or within 3 s of a kill for good.
     let hover_until = t1.max(t0.saturating_add(3_000_000_000));
@@ -505,12 +526,25 @@ pub fn run(
         .map(|s| secs(s.stamp_ns - t0));
     let during: Vec<&Sample> = samples
         .iter()
-        .filter(|s| s.stamp_ns >= t0 && s.stamp_ns <= t1.max(t0))
+        .filter(|s| s.stamp_ns >= t0 && s.stamp_ns <= t1)
         .collect();
     let hovering_share = if during.is_empty() {
         0.0
     } else {
         during.iter().filter(|s| s.hovering).count() as f64 / during.len() as f64
+    };
+    // Flying what the planner asks: the sticks equal (to the rc resolution) one of the last
+    // three commands of ticks begun before the sample (commands arrive in tick order).
+    let on_command = |s: &Sample| {
+        let before = sent.partition_point(|(at, _)| *at <= s.stamp_ns);
+        sent[before.saturating_sub(3)..before]
+            .iter()
+            .any(|(_, c)| (0..3).all(|i| (c[i] - s.command[i]).abs() <= 0.011))
+    };
+    let flying_commanded_share = if during.is_empty() {
+        0.0
+    } else {
+        during.iter().filter(|s| on_command(s)).count() as f64 / during.len() as f64
     };
     let restarts = !matches!(scenario.fault, Fault::Kill { restart: false, .. });
     let to_recover_s = if !restarts {
@@ -529,7 +563,7 @@ pub fn run(
         .printed("sim_world", "the drone landed")
         .filter(|at| *at < stopping_ns);
     let landed_after_s = landed_at.map(|at| secs(at.saturating_sub(t0)));
-    let in_fault = |stamp: u64| stamp >= t0 && stamp <= t1.max(t0);
+    let in_fault = |stamp: u64| stamp >= t0 && stamp <= t1;
     let commands_during = planned.iter().filter(|(stamp, _)| in_fault(*stamp)).fold(
         (0, 0),
         |(p, f), (_, planned)| {
@@ -613,6 +647,7 @@ pub fn run(
         name: scenario.name.to_owned(),
         to_hover_s,
         hovering_share,
+        flying_commanded_share,
         to_recover_s,
         landed_after_s,
         commands_during,
@@ -629,8 +664,8 @@ pub fn run(
 pub fn table(rows: &[(Scenario, Outcome)]) -> String {
     let opt = |v: Option<f64>| v.map_or("—".to_owned(), |v| format!("{v:.2}"));
     let mut s = String::from(
-        "| fault | hover after (s) | hovering during | recovered after (s) | landed after (s) | commands during (planned / blind) | log lost (s) | other exits | expected |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+        "| fault | hover after (s) | hovering during | flying the plan during | recovered after (s) | landed after (s) | commands during (planned / blind) | log lost (s) | other exits | expected |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (sc, o) in rows {
         let lost = if o.log_down_s > 0.0 {
@@ -645,10 +680,11 @@ pub fn table(rows: &[(Scenario, Outcome)]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {:.0} % | {} | {} | {} / {} | {} | {}{} | {} |",
+            "| {} | {} | {:.0} % | {:.0} % | {} | {} | {} / {} | {} | {}{} | {} |",
             sc.what,
             opt(o.to_hover_s),
             o.hovering_share * 100.0,
+            o.flying_commanded_share * 100.0,
             opt(o.to_recover_s),
             opt(o.landed_after_s),
             o.commands_during.0,

@@ -10,6 +10,7 @@ pub mod faults;
 pub mod mission_patch;
 pub mod mutate;
 pub mod process_set;
+pub mod soak;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -67,7 +67,7 @@ impl CommandWatchdog {
             return Err(Rejected::OldTick);
         }
         // Ticks are on the shared monotonic grid (runtime::TickClock).
-        if c.header.step > now_ns / self.period_ns + 2 {
+        if crate::tick_clock::is_future_tick(c.header.step, now_ns, self.period_ns) {
             self.future_ticks += 1;
             return Err(Rejected::FutureTick);
         }

@@ -10,6 +10,17 @@ use crate::clock::monotonic_ns;
 use crate::event_loop::SHUTDOWN_POLL;
 use crate::shutdown::Shutdown;
 
+/// Ticks a message may be ahead of the clock: the sender's tick may have begun a little
+/// before the receiver's (scheduling), never more. Further ahead is a confused or hostile
+/// sender; taken, its tick would shut out every honest message after it.
+pub const MAX_TICKS_AHEAD: u64 = 2;
+
+/// Whether tick `step` lies more than [`MAX_TICKS_AHEAD`] ticks past the tick that contains
+/// the monotonic time `now_ns`, on a grid of `period_ns`.
+pub fn is_future_tick(step: u64, now_ns: u64, period_ns: u64) -> bool {
+    step > now_ns / period_ns.max(1) + MAX_TICKS_AHEAD
+}
+
 /// A wall-clock tick grid of one period.
 #[derive(Debug, Clone)]
 pub struct TickClock {
@@ -67,5 +78,23 @@ impl TickClock {
         let k = self.next;
         self.next += 1;
         Some(k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tick_up_to_two_ahead_of_the_clock_is_taken_and_three_is_the_future() {
+        let period = 250_000_000;
+        let now = 1_000 * period + period / 2; // inside tick 1000
+        for step in [0, 999, 1000, 1001, 1002] {
+            assert!(!is_future_tick(step, now, period), "tick {step}");
+        }
+        assert!(is_future_tick(1003, now, period));
+        assert!(is_future_tick(u64::MAX, now, period));
+        // A zero period (never configured so) does not divide by zero.
+        assert!(!is_future_tick(0, now, 0));
     }
 }

@@ -111,6 +111,9 @@ struct Estimator<'a> {
     epoch: u32,
     /// Commands before this tick are left out (the settling after a task change).
     settle_until: u64,
+    /// Real time: commands from ticks too far ahead of the clock and observations stamped
+    /// in the future, refused.
+    refused: u64,
 }
 
 impl Estimator<'_> {
@@ -215,10 +218,10 @@ struct Inputs {
     events: Subscriber<TaskEvent>,
 }
 
-/// Runs until shutdown.
 /// The estimator's nice value (0 is everyone else's).
 const ESTIMATOR_NICE: i32 = 10;
 
+/// Runs until shutdown.
 pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
     // Inference is anytime and z changes slowly: when the cores are contended, the planner
@@ -263,6 +266,7 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
         frames: BTreeMap::new(),
         epoch: 0,
         settle_until: 0,
+        refused: 0,
     };
     let k = match clock.mode {
         ClockMode::Lockstep => lockstep(
@@ -277,6 +281,7 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
         ClockMode::Realtime => realtime(
             &mut est,
             &inputs,
+            clock,
             shutdown,
             &mut publisher,
             &mut stats,
@@ -338,12 +343,14 @@ fn lockstep(
 fn realtime(
     est: &mut Estimator,
     inputs: &Inputs,
+    clock: &ClockConfig,
     shutdown: &Shutdown,
     publisher: &mut Publisher<LatentEstimate>,
     stats: &mut LoopStats,
     health: &mut HealthReporter,
 ) -> anyhow::Result<u64> {
     let budget = Duration::from_millis(est.cfg.budget_ms);
+    let period_ns = (clock.period_s * 1e9) as u64;
     let mut k = 0;
     let mut failure = None;
     EventLoop::new()
@@ -353,21 +360,34 @@ fn realtime(
             let mut body = || -> anyhow::Result<()> {
                 inputs.events.drain(|e| est.on_event(&e))?;
                 // Observations first: the command about to be read may name the newest.
-                inputs.observations.drain(|o| est.on_observation(&o))?;
+                let now_ns = runtime::monotonic_ns();
+                inputs.observations.drain(|o| {
+                    // A picture from the future is no picture: never paired with a command.
+                    if o.header.stamp_ns > now_ns + period_ns {
+                        est.refused += 1;
+                    } else {
+                        est.on_observation(&o);
+                    }
+                })?;
                 if wake != Wake::Data(0) {
                     return Ok(());
                 }
                 let mut newest = None;
                 inputs.commands.drain(|c| {
-                    est.on_command(&c);
-                    newest = Some(c);
+                    // Ticks are on the shared grid: one far ahead would lock out the rest.
+                    if runtime::is_future_tick(c.header.step, now_ns, period_ns) {
+                        est.refused += 1;
+                    } else {
+                        est.on_command(&c);
+                        newest = Some(c);
+                    }
                 })?;
                 let Some(c) = newest else { return Ok(()) };
                 k = c.header.step;
                 let e = est.estimate(k, c.header.stamp_ns, None, u64::MAX, budget);
                 publisher.send(e)?;
                 stats.dropped_messages =
-                    inputs.observations.stats().lost + inputs.commands.stats().lost;
+                    inputs.observations.stats().lost + inputs.commands.stats().lost + est.refused;
                 let state = stats.state();
                 health.maybe_report(stats, state, k)?;
                 Ok(())
