@@ -13,6 +13,7 @@
 
 mod error;
 mod reader;
+mod record_check;
 mod writer;
 
 pub use error::LogError;

@@ -91,14 +91,13 @@ pub fn read_log_bytes(
             reason: "it does not start with the mcap magic bytes".into(),
         });
     }
-    if let Err(reason) = check_chunk_sizes(bytes) {
-        return Err(LogError::NotMcap {
-            path: path.to_path_buf(),
-            reason,
-        });
-    }
+    // The mcap reader sees only the complete, checked records (it trusts lengths).
+    let whole = crate::record_check::check_records(bytes).map_err(|reason| LogError::NotMcap {
+        path: path.to_path_buf(),
+        reason,
+    })?;
     let records = mcap::read::ChunkFlattener::new_with_options(
-        bytes,
+        &bytes[..whole],
         mcap::read::Options::IgnoreEndMagic.into(),
     )
     .map_err(|e| LogError::NotMcap {
@@ -166,6 +165,12 @@ pub fn read_log_bytes(
             _ => {}
         }
     }
+    if whole < bytes.len() && summary.damage.is_none() && !summary.complete {
+        summary.damage = Some(format!(
+            "cut short: a record at byte {whole} runs past the end ({} bytes)",
+            bytes.len()
+        ));
+    }
     summary.channels = channels.into_values().collect();
     Ok(summary)
 }
@@ -217,113 +222,4 @@ impl fmt::Display for LogSummary {
         }
         Ok(())
     }
-}
-
-/// Largest decompressed chunk accepted, absolute and per compressed byte: a logger chunk is
-/// under 1 MB, zstd rarely beats 100:1 on JSON.
-const MAX_CHUNK_BYTES: u64 = 1 << 30;
-const MAX_CHUNK_RATIO: u64 = 1024;
-
-/// Walks the file's top-level records (opcode, u64 length, content) and refuses a chunk that
-/// claims an implausible decompressed size, before the mcap reader would reserve it (a
-/// corrupt size field would otherwise abort the process on allocation failure). Framing
-/// damage is left for the mcap reader to report.
-fn check_chunk_sizes(bytes: &[u8]) -> Result<(), String> {
-    const CHUNK: u8 = 0x06;
-    let u64_at = |b: &[u8], i: usize| -> Option<u64> {
-        b.get(i..i + 8)
-            .map(|s| u64::from_le_bytes([s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]]))
-    };
-    let mut i = mcap::MAGIC.len();
-    while i + 9 <= bytes.len() {
-        let opcode = bytes[i];
-        let Some(len) = u64_at(bytes, i + 1) else {
-            return Ok(());
-        };
-        let start = i + 9;
-        let Some(end) = usize::try_from(len).ok().and_then(|l| start.checked_add(l)) else {
-            return Ok(());
-        };
-        if end > bytes.len() {
-            return Ok(());
-        }
-        if opcode == CHUNK {
-            // start time, end time, uncompressed size, crc, compression (u32 len + text),
-            // records (u64 len + bytes).
-            let body = &bytes[start..end];
-            if let Err(why) = check_chunk(body) {
-                return Err(format!("the chunk at byte {i} {why}: the file is damaged"));
-            }
-        }
-        i = end;
-    }
-    Ok(())
-}
-
-/// One chunk record's content: its declared decompressed size is plausible, and its zstd
-/// data decompresses into exactly that much.
-fn check_chunk(body: &[u8]) -> Result<(), String> {
-    let u32_at = |i: usize| {
-        body.get(i..i + 4)
-            .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
-    };
-    let u64_at = |i: usize| {
-        body.get(i..i + 8)
-            .map(|s| u64::from_le_bytes([s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]]))
-    };
-    let short = || "is cut short".to_owned();
-    let size = u64_at(16).ok_or_else(short)?;
-    let clen = u32_at(28).ok_or_else(short)? as usize;
-    let compression = body.get(32..32 + clen).ok_or_else(short)?;
-    let rlen = u64_at(32 + clen).ok_or_else(short)?;
-    let records = usize::try_from(rlen)
-        .ok()
-        .and_then(|n| body.get(40 + clen..(40 + clen).checked_add(n)?))
-        .ok_or_else(short)?;
-    let limit = (records.len() as u64)
-        .saturating_mul(MAX_CHUNK_RATIO)
-        .clamp(1 << 20, MAX_CHUNK_BYTES);
-    if size > limit {
-        return Err(format!(
-            "claims {size} decompressed bytes from {}",
-            records.len()
-        ));
-    }
-    let decompressed;
-    let inner: &[u8] = match compression {
-        b"zstd" => {
-            decompressed = zstd::bulk::decompress(records, size as usize)
-                .map_err(|e| format!("does not decompress into its declared {size} bytes ({e})"))?;
-            &decompressed
-        }
-        b"" => records,
-        other => {
-            return Err(format!(
-                "uses compression {:?}",
-                String::from_utf8_lossy(other)
-            ))
-        }
-    };
-    if inner.len() as u64 != size {
-        return Err(format!(
-            "holds {} bytes, not the declared {size}",
-            inner.len()
-        ));
-    }
-    // The records inside must tile it exactly: the mcap reader would otherwise wait for (and
-    // reserve) the bytes a corrupt length claims.
-    let mut j = 0usize;
-    while j < inner.len() {
-        let len = inner
-            .get(j + 1..j + 9)
-            .map(|s| u64::from_le_bytes([s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]]));
-        let end = len
-            .and_then(|l| usize::try_from(l).ok())
-            .and_then(|l| (j + 9).checked_add(l));
-        match end {
-            Some(e) if e <= inner.len() => j = e,
-            _ => return Err(format!("holds a record at byte {j} that runs past its end")),
-        }
-    }
-    Ok(())
 }
