@@ -84,7 +84,7 @@ fn check_fields(opcode: u8, body: &[u8]) -> Result<(), String> {
                 };
                 let entries = &body[at + 4..end];
                 let ok = match *field {
-                    FixedMap(k) => entries.len() % k == 0,
+                    FixedMap(k) => entries.len().is_multiple_of(k),
                     _ => string_pairs_tile(entries),
                 };
                 if !ok {
