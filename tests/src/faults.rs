@@ -64,9 +64,9 @@ pub enum Fault {
 #[derive(Debug, Clone)]
 pub struct Scenario {
     /// Short name (`--only` selects by it).
-    pub name: &'static str,
+    pub name: String,
     /// What it does, for the table.
-    pub what: &'static str,
+    pub what: String,
     /// The fault.
     pub fault: Fault,
     /// Seconds to keep watching after the fault ends.
@@ -135,8 +135,8 @@ pub fn matrix() -> Vec<Scenario> {
             ),
         };
         rows.push(Scenario {
-            name: leak(format!("kill-{p}")),
-            what: leak(format!("kill -9 {p}, restart 2 s later")),
+            name: format!("kill-{p}"),
+            what: format!("kill -9 {p}, restart 2 s later"),
             fault: Fault::Kill {
                 process: p,
                 restart: true,
@@ -145,16 +145,16 @@ pub fn matrix() -> Vec<Scenario> {
             expect: kill_expect,
         });
         rows.push(Scenario {
-            name: leak(format!("stop-{p}")),
-            what: leak(format!("SIGSTOP {p} for 2 s")),
+            name: format!("stop-{p}"),
+            what: format!("SIGSTOP {p} for 2 s"),
             fault: Fault::Stop { process: p },
             watch_after_s: 6.0,
             expect: stop_expect,
         });
     }
     rows.push(Scenario {
-        name: "kill-mpc_planner-for-good",
-        what: "kill -9 mpc_planner, no restart",
+        name: "kill-mpc_planner-for-good".into(),
+        what: "kill -9 mpc_planner, no restart".into(),
         fault: Fault::Kill {
             process: "mpc_planner",
             restart: false,
@@ -163,8 +163,8 @@ pub fn matrix() -> Vec<Scenario> {
         expect: "hover ≤ 0.5 s; land after tello_link.land_after_s (3 s)",
     });
     rows.push(Scenario {
-        name: "kill-tello_link-for-good",
-        what: "kill -9 tello_link, no restart",
+        name: "kill-tello_link-for-good".into(),
+        what: "kill -9 tello_link, no restart".into(),
         fault: Fault::Kill {
             process: "tello_link",
             restart: false,
@@ -172,9 +172,9 @@ pub fn matrix() -> Vec<Scenario> {
         watch_after_s: 18.0,
         expect: "the drone flies its last rc until the Tello's own auto-land (15 s)",
     });
-    let link = |name, what, patch, for_s, expect| Scenario {
-        name,
-        what,
+    let link = |name: &str, what: &str, patch, for_s, expect| Scenario {
+        name: name.into(),
+        what: what.into(),
         fault: Fault::Mission { patch, for_s },
         watch_after_s: 6.0,
         expect,
@@ -246,10 +246,6 @@ pub fn matrix() -> Vec<Scenario> {
         "the tracker sees repeats: hover ≤ 0.5 s; recovery ≤ 2 s",
     ));
     rows
-}
-
-fn leak(s: String) -> &'static str {
-    Box::leak(s.into_boxed_str())
 }
 
 /// What one scenario measured.
@@ -644,7 +640,7 @@ pub fn run(
     drop((truth, commands, bus));
     drop(run);
     Ok(Outcome {
-        name: scenario.name.to_owned(),
+        name: scenario.name.clone(),
         to_hover_s,
         hovering_share,
         flying_commanded_share,

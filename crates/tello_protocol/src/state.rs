@@ -94,6 +94,17 @@ impl TelloState {
         let get = |i: usize| values[i].ok_or(StateError::Missing(KEYS[i]));
         let int =
             |i: usize| get(i).map(|v| v.round().clamp(i32::MIN as f64, i32::MAX as f64) as i32);
+        // Finite as f64 is not enough: 1e39 becomes infinity as f32.
+        let float = |i: usize| {
+            get(i).and_then(|v| {
+                Some(v as f32)
+                    .filter(|f| f.is_finite())
+                    .ok_or_else(|| StateError::NotANumber {
+                        key: KEYS[i].to_owned(),
+                        value: format!("{v:e} (out of range)"),
+                    })
+            })
+        };
         Ok(Self {
             pitch_deg: int(0)?,
             roll_deg: int(1)?,
@@ -106,11 +117,11 @@ impl TelloState {
             tof_cm: int(8)?,
             height_cm: int(9)?,
             battery_pct: int(10)?,
-            baro_m: get(11)? as f32,
+            baro_m: float(11)?,
             time_s: int(12)?,
-            agx_mg: get(13)? as f32,
-            agy_mg: get(14)? as f32,
-            agz_mg: get(15)? as f32,
+            agx_mg: float(13)?,
+            agy_mg: float(14)?,
+            agz_mg: float(15)?,
         })
     }
 }

@@ -137,6 +137,11 @@ fn malformed_state_packets_are_errors_not_panics() {
         Err(StateError::Missing("tof"))
     );
     assert!(TelloState::parse(SAMPLE.replace("h:0", "h:NaN").as_bytes()).is_err());
+    // Finite as text, infinite as f32 (found by the fuzzer): refused, never telemetry.
+    assert!(matches!(
+        TelloState::parse(SAMPLE.replace("agz:-988.00", "agz:-9e39").as_bytes()),
+        Err(StateError::NotANumber { ref key, .. }) if key == "agz"
+    ));
     assert_eq!(TelloState::parse(&[0xc3, 0x28]), Err(StateError::NotText));
     assert_eq!(TelloState::parse(b""), Err(StateError::Missing("pitch")));
 }

@@ -35,12 +35,12 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    if let Some(unknown) = cli.only.iter().find(|n| !all.iter().any(|s| s.name == *n)) {
+    if let Some(unknown) = cli.only.iter().find(|n| !all.iter().any(|s| s.name == **n)) {
         anyhow::bail!("--only {unknown}: no such scenario (see --list)");
     }
     let chosen: Vec<_> = all
         .into_iter()
-        .filter(|s| cli.only.is_empty() || cli.only.iter().any(|n| n == s.name))
+        .filter(|s| cli.only.is_empty() || cli.only.contains(&s.name))
         .collect();
     let config = cli
         .config
@@ -50,8 +50,8 @@ fn main() -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for (i, s) in chosen.iter().enumerate() {
         eprintln!("[{}/{}] {}: {}", i + 1, chosen.len(), s.name, s.what);
-        let dir = cli.work_dir.join(s.name);
-        let o = faults::run(s, &config, &dir, &bin).with_context(|| s.name.to_owned())?;
+        let dir = cli.work_dir.join(&s.name);
+        let o = faults::run(s, &config, &dir, &bin).with_context(|| s.name.clone())?;
         eprintln!(
             "    hover {:?} s, recovered {:?} s, landed {:?} s, commands {:?}, log lost {:.2} s, exits {:?}",
             o.to_hover_s, o.to_recover_s, o.landed_after_s, o.commands_during, o.log_lost_s, o.unexpected_exits
