@@ -8,5 +8,7 @@ cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 # The webcam source is behind a feature (no camera here): it must still build and lint.
 cargo clippy -p camera_tracker --features v4l2 --quiet -- -D warnings
+# The fuzz targets (outside the workspace; scripts/fuzz.sh runs them) must keep compiling.
+cargo clippy --manifest-path fuzz/Cargo.toml --target-dir target --quiet -- -D warnings
 cargo build --workspace --bins --quiet
 cargo nextest run --workspace "$@"
