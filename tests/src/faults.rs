@@ -348,7 +348,7 @@ pub fn run(
     work_dir: &Path,
     bin: &Path,
 ) -> Result<Outcome, HarnessError> {
-    let domain = DomainGuard::new(&format!("flt_{}", scenario.name.len()));
+    let domain = DomainGuard::new(&scenario.name);
     let _ = std::fs::remove_dir_all(work_dir);
     std::fs::create_dir_all(work_dir).map_err(|e| err(&work_dir.display().to_string(), e))?;
     let (mission, processes) = write_mission(base, scenario, domain.prefix(), work_dir)?;

@@ -500,24 +500,24 @@ fn realtime(
                 given_up = false;
                 tracing::warn!("the payload is in sight again: commanding");
             }
-        } else if blind_limit_ns > 0 && start_ns.saturating_sub(blind_since_ns) > blind_limit_ns {
-            if !given_up {
-                given_up = true;
-                tracing::warn!(
-                    "payload out of sight for {} s: no more commands, so the drone hovers and \
-                     lands",
-                    planner.cfg.blind_land_after_s
-                );
-            }
-            stats.record(started.elapsed());
-            continue;
+        } else if blind_limit_ns > 0
+            && start_ns.saturating_sub(blind_since_ns) > blind_limit_ns
+            && !given_up
+        {
+            given_up = true;
+            tracing::warn!(
+                "payload out of sight for {} s: no more commands, so the drone hovers and lands",
+                planner.cfg.blind_land_after_s
+            );
         }
         // The command holds until the next one is due at the latest (next tick start plus
         // the plan budget), plus a fifth of a period for delivery and scheduling jitter: a
         // stream that stops makes the drone hover within period + budget + T/5 (≤ 0.45 s at
         // the defaults).
         let deadline_ns = start_ns + period_ns + budget_ns + period_ns / 5;
-        planner.tick(k, fresh.as_ref(), start_ns, deadline_ns)?;
+        if !given_up {
+            planner.tick(k, fresh.as_ref(), start_ns, deadline_ns)?;
+        }
         let elapsed = started.elapsed();
         if elapsed.as_nanos() as u64 > period_ns {
             stats.missed_deadlines += 1;
@@ -526,7 +526,12 @@ fn realtime(
         stats.missed_deadlines += std::mem::take(&mut ticks.skipped);
         // Lost on the bus, or received but too old or from the future to plan from.
         stats.dropped_messages = inputs.observations.stats().lost + unusable;
-        let state = stats.state();
+        // Given up: alive and saying so, but commanding nothing.
+        let state = if given_up {
+            ProcessState::Degraded
+        } else {
+            stats.state()
+        };
         health.maybe_report(stats, state, k)?;
     }
     Ok(k)
