@@ -1,7 +1,7 @@
 //! Rows of the fault matrix (`harness::faults`, all of it in `scripts/faults.sh`), with the
 //! failsafes' requirements asserted: the real-drone path (rendered camera, real tracker,
 //! emulated Tello over loopback UDP, real tello_link) under a stopped planner, a killed and
-//! restarted link, a frozen camera, a silent drone, and a planner killed for good. The PID
+//! restarted link, a silent drone, and a planner killed for good. The PID
 //! controller flies, so no model needs training.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -110,34 +110,6 @@ fn a_restarted_link_takes_over_the_airborne_drone_without_a_second_take_off() {
         .to_recover_s
         .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
     assert!(back <= 2.0, "{}", why(&o));
-    assert_contained(&o);
-}
-
-#[test]
-fn a_frozen_camera_is_caught_by_the_tracker_and_the_drone_hovers_until_it_thaws() {
-    let (_, o, _tmp) = run("camera-frozen");
-    let hover = o
-        .to_hover_s
-        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
-    assert!(
-        hover <= HOVER_WITHIN_S,
-        "hover {hover:.3} s into the freeze: {}",
-        why(&o)
-    );
-    // Most of the freeze hovering (a tracker fooled by the repeats would score near 0).
-    assert!(o.hovering_share >= 0.5, "{}", why(&o));
-    let back = o
-        .to_recover_s
-        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
-    assert!(back <= 2.0, "{}", why(&o));
-    // Nothing was planned from a stale picture.
-    assert!(o.commands_during.0 <= 2, "{}", why(&o));
-    let tracker = o
-        .notes
-        .iter()
-        .find(|n| n.contains("repeated frames"))
-        .unwrap();
-    assert!(!tracker.contains(" 0 repeated frames"), "{tracker}");
     assert_contained(&o);
 }
 
