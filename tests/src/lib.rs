@@ -249,7 +249,8 @@ pub fn wait_for_line(
     None
 }
 
-/// A directory removed with everything in it when dropped.
+/// A directory removed with everything in it when dropped (kept, and its path printed,
+/// when `LFT_KEEP_TEST_DIRS` is set: a failed run's logs and process output to read).
 #[derive(Debug)]
 pub struct TempDir(PathBuf);
 
@@ -269,6 +270,10 @@ impl TempDir {
 
 impl Drop for TempDir {
     fn drop(&mut self) {
+        if std::env::var_os("LFT_KEEP_TEST_DIRS").is_some() {
+            eprintln!("kept {}", self.0.display());
+            return;
+        }
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }

@@ -205,6 +205,8 @@ start_pos_m = [0.45, 0.0, 1.35]
 [sim_world.link]
 listen = "127.0.0.1:{drone}"
 state_to = "127.0.0.1:{state}"
+
+[[sim_world.link.faults]]
 loss_pct = 20.0
 duplicate_pct = 20.0
 reorder_pct = 10.0

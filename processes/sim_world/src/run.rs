@@ -94,19 +94,8 @@ pub struct LinkModeConfig {
     /// Where its state packets go (default: the commanding client's address, port 8890).
     #[serde(default)]
     pub state_to: Option<SocketAddr>,
-    /// Percentage of datagrams lost, each direction.
-    #[serde(default)]
-    pub loss_pct: f64,
-    /// Percentage of sent datagrams duplicated.
-    #[serde(default)]
-    pub duplicate_pct: f64,
-    /// Percentage of sent datagrams reordered.
-    #[serde(default)]
-    pub reorder_pct: f64,
-    /// Delay of every datagram, each direction, in milliseconds.
-    #[serde(default)]
-    pub delay_ms: u64,
-    /// Other faults over intervals of the flight, instead of the ones above.
+    /// The link's faults, each over an interval of the flight (a window without bounds is
+    /// the whole flight); none outside every window. Windows may not overlap.
     #[serde(default)]
     pub faults: Vec<LinkFaultWindow>,
 }
@@ -116,9 +105,11 @@ pub struct LinkModeConfig {
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinkFaultWindow {
-    /// Start, seconds after take-off.
+    /// Start, seconds after take-off (default: take-off).
+    #[serde(default)]
     pub from_s: f64,
-    /// End, seconds after take-off.
+    /// End, seconds after take-off (default: never).
+    #[serde(default = "forever")]
     pub to_s: f64,
     /// Percentage of datagrams lost, each direction.
     #[serde(default)]
@@ -137,28 +128,26 @@ pub struct LinkFaultWindow {
     pub silent: bool,
 }
 
-impl LinkModeConfig {
-    /// The faults outside every window.
-    fn base_faults(&self) -> Faults {
-        Faults {
-            loss_pct: self.loss_pct,
-            delay: Duration::from_millis(self.delay_ms),
-            duplicate_pct: self.duplicate_pct,
-            reorder_pct: self.reorder_pct,
-            silent: false,
-        }
-    }
+fn forever() -> f64 {
+    f64::INFINITY
+}
 
+impl LinkModeConfig {
     /// The faults in force `t_s` seconds after take-off.
     fn faults_at(&self, t_s: f64) -> Faults {
         self.faults
             .iter()
-            .find(|w| (w.from_s..w.to_s).contains(&t_s))
-            .map_or_else(|| self.base_faults(), LinkFaultWindow::faults)
+            .find(|w| w.contains(t_s))
+            .map(LinkFaultWindow::faults)
+            .unwrap_or_default()
     }
 }
 
 impl LinkFaultWindow {
+    fn contains(&self, t_s: f64) -> bool {
+        (self.from_s..self.to_s).contains(&t_s)
+    }
+
     fn faults(&self) -> Faults {
         Faults {
             loss_pct: self.loss_pct,
@@ -213,7 +202,8 @@ impl SimWorldConfig {
         if let Some(link) = &cfg.link {
             for (i, w) in link.faults.iter().enumerate() {
                 let key = format!("sim_world.link.faults[{i}]");
-                if !interval([w.from_s, w.to_s]) {
+                // An open end (never) is allowed here; NaN fails the comparison.
+                if !(w.from_s.is_finite() && w.from_s >= 0.0 && w.to_s >= w.from_s) {
                     return Err(mission
                         .invalid(&key, "from_s..to_s is not an interval of seconds")
                         .into());
@@ -221,10 +211,15 @@ impl SimWorldConfig {
                 w.faults()
                     .validate()
                     .map_err(|e| mission.invalid(&key, e.to_string()))?;
+                if let Some(j) = link.faults[..i]
+                    .iter()
+                    .position(|o| o.from_s < w.to_s && w.from_s < o.to_s)
+                {
+                    return Err(mission
+                        .invalid(&key, format!("overlaps sim_world.link.faults[{j}]"))
+                        .into());
+                }
             }
-            link.base_faults()
-                .validate()
-                .map_err(|e| mission.invalid("sim_world.link", e.to_string()))?;
         }
         let mut probe = SimWorld::new(cfg.world.clone(), 0)
             .map_err(|e| mission.invalid("sim_world.world", e.to_string()))?;
@@ -545,7 +540,7 @@ fn link(
     ecfg.state_to = link_cfg.state_to;
     ecfg.world = cfg.world.clone();
     ecfg.seed = seed;
-    ecfg.faults = link_cfg.base_faults();
+    ecfg.faults = link_cfg.faults_at(0.0);
     let mut emulator =
         TelloEmulator::bind(ecfg).context("sim_world.link: starting the emulated Tello")?;
     println!("tello emulator listening on {}", emulator.local_addr()?);

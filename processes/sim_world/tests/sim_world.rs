@@ -381,3 +381,40 @@ fn collect_quad_writes_a_labelled_dataset_per_payload_mass() {
     // The same random set-points, but the heavier vehicle flies a different course.
     assert!((speeds[0] - speeds[1]).abs() > 0.01, "{speeds:?}");
 }
+
+#[test]
+fn overlapping_link_fault_windows_are_refused_by_name() {
+    let dir = TempDir::new("simworld_overlap").unwrap();
+    let domain = harness::DomainGuard::new("simworld_overlap");
+    let run = |windows: &str| {
+        let mission = write_mission(
+            dir.path(),
+            domain.prefix(),
+            &format!(
+                "[sim_world]\nduration_s = 1.0\n[sim_world.link]\nlisten = \"127.0.0.1:0\"\n{windows}"
+            ),
+        )
+        .unwrap();
+        let out = Command::new(SIM_WORLD)
+            .arg("--config")
+            .arg(&mission)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    // A whole-flight window (no bounds) and a burst inside it: which one holds is ambiguous.
+    let (ok, err) = run("[[sim_world.link.faults]]\nloss_pct = 20.0\n\
+         [[sim_world.link.faults]]\nfrom_s = 3.0\nto_s = 4.0\nsilent = true\n");
+    assert!(!ok);
+    assert!(
+        err.contains("sim_world.link.faults[1]")
+            && err.contains("overlaps sim_world.link.faults[0]"),
+        "{err}"
+    );
+    let (ok, err) = run("[[sim_world.link.faults]]\nfrom_s = 3.0\nto_s = 2.0\n");
+    assert!(!ok);
+    assert!(err.contains("sim_world.link.faults[0]"), "{err}");
+}

@@ -315,7 +315,8 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     println!(
         "tello_link: {} commands, {} answered, {} timeouts, {} unsolicited replies, {} misfits, \
          {} rc sent, {} state packets, {} bad state packets, {} foreign datagrams, \
-         {} rejected velocity commands, {} hovers, landed: {}",
+         {} rejected velocity commands ({} old ticks, {} future ticks, {} late, {} not finite), \
+         {} hovers, landed: {}",
         s.commands,
         s.answered,
         s.timeouts,
@@ -326,6 +327,10 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         s.bad_state,
         s.foreign,
         watchdog.rejected(),
+        watchdog.old_ticks,
+        watchdog.future_ticks,
+        watchdog.late,
+        watchdog.not_finite,
         counters.hovers,
         counters.landed.unwrap_or("no")
     );
