@@ -7,10 +7,12 @@
 # The logger starts first (so it sees everything), then `[launch] processes` in order. The run
 # ends after `--duration` / `[launch] duration_s`, as soon as any other process exits (the
 # simulator when its flight is done, or a process that failed), or on Ctrl-C / SIGTERM, which
-# are forwarded to every process. The other processes are stopped
-# first, the logger last, so the log holds everything and is finished. Prints `log: PATH`
-# and the log's summary; exits non-zero if any process failed. `--lockstep` runs every process
-# on the deterministic lockstep clock instead of the mission's `[clock] mode`.
+# are forwarded to every process. One exception: a tello_link that dies is restarted at once
+# with --take-over, so the drone is not left flying its last rc (up to 3 times; the run
+# still fails). The other processes are stopped first, the logger last, so the log holds
+# everything and is finished. Prints `log: PATH` and the log's summary; exits non-zero if
+# any process failed. `--lockstep` runs every process on the deterministic lockstep clock
+# instead of the mission's `[clock] mode`.
 #
 # Environment: LF_BIN_DIR (binaries to run; default target/release, built here unless
 # --no-build).
@@ -22,7 +24,8 @@ duration=""
 build=1
 clock_args=()
 
-usage() { sed -n '2,16p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+# The comment above, up to the first line of code.
+usage() { sed -n '2,/^[^#]/{/^#/p}' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -96,7 +99,8 @@ log="$logdir/run-$run_id.mcap"
 
 names=()
 pids=()
-start() {
+# Starts process $1 (with extra arguments) in the background; its pid is in $spawned.
+spawn() {
     local name=$1; shift
     if [ "$name" = logger ]; then
         # Its own `log:` line would repeat ours.
@@ -104,8 +108,42 @@ start() {
     else
         "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" &
     fi
-    names+=("$name")
-    pids+=($!)
+    spawned=$!
+}
+start() {
+    spawn "$@"
+    names+=("$1")
+    pids+=("$spawned")
+}
+
+# A Tello link that dies in flight leaves the drone flying its last rc (a Tello holds it
+# until its own auto-land, 15 s later), so it is restarted at once with --take-over: the
+# new link hovers the airborne drone and never takes off (on the ground it just exits). At
+# most this many times a run; each death still fails the run.
+max_link_restarts=3
+link_deaths=()
+# Restarts a tello_link that died (non-zero status); false if none did, or no more restarts.
+restart_dead_link() {
+    local i status
+    for i in "${!names[@]}"; do
+        [ "${names[$i]}" = tello_link ] && [ "${pids[$i]}" -ne 0 ] || continue
+        alive "${pids[$i]}" && continue
+        status=0
+        wait "${pids[$i]}" || status=$?
+        # Exit 0 is an orderly end (nothing to take over): the run ends as usual.
+        [ "$status" -eq 0 ] && { pids[$i]=0; return 1; }
+        link_deaths+=("$status")
+        if [ "${#link_deaths[@]}" -gt "$max_link_restarts" ]; then
+            echo "launch.sh: tello_link died again (status $status): no more restarts" >&2
+            pids[$i]=0
+            return 1
+        fi
+        echo "launch.sh: tello_link (pid ${pids[$i]}) died with status $status; restarting it to take over the drone" >&2
+        spawn tello_link --take-over
+        pids[$i]=$spawned
+        return 0
+    done
+    return 1
 }
 
 stopping=0
@@ -125,7 +163,8 @@ for p in "${processes[@]}"; do
 done
 echo "launch.sh: run $run_id: ${names[*]} (prefix $prefix)" >&2
 
-alive() { kill -0 "$1" 2>/dev/null; }
+# pid 0: a process already waited for (a link that ended).
+alive() { [ "$1" -ne 0 ] && kill -0 "$1" 2>/dev/null; }
 all_others_alive() {
     local i
     for i in "${!pids[@]}"; do
@@ -141,6 +180,7 @@ deadline_ms=""
 start_ms=$(date +%s%3N)
 while [ "$stopping" = 0 ]; do
     alive "$logger_pid" || break
+    restart_dead_link && continue
     [ "${#pids[@]}" -gt 1 ] && ! all_others_alive && break
     if [ -n "$deadline_ms" ] && [ $(( $(date +%s%3N) - start_ms )) -ge "$deadline_ms" ]; then
         break
@@ -170,7 +210,12 @@ done
 stop "$logger_pid" logger
 
 failed=0
+for status in "${link_deaths[@]}"; do
+    echo "launch.sh: tello_link died in flight with status $status (restarted)" >&2
+    failed=1
+done
 for i in "${!pids[@]}"; do
+    [ "${pids[$i]}" -eq 0 ] && continue
     status=0
     wait "${pids[$i]}" || status=$?
     if [ "$status" -ne 0 ]; then

@@ -297,7 +297,7 @@ fn free_udp_port() -> Result<u16, HarnessError> {
 /// Writes the scenario's mission: `base` (a mission file of the real-drone path, such as
 /// `config/sim_rig.toml`) with this run's prefix, logger directory and loopback ports, and
 /// the scenario's patch. Returns it and its `[launch] processes`.
-fn write_mission(
+pub fn write_mission(
     base: &Path,
     scenario: &Scenario,
     prefix: &str,

@@ -156,6 +156,8 @@ pub fn workspace_root() -> PathBuf {
 pub struct ChildGuard {
     child: Option<Child>,
     name: String,
+    /// Leads a process group of its own, killed with it (a script and what it started).
+    group: bool,
 }
 
 impl ChildGuard {
@@ -165,6 +167,20 @@ impl ChildGuard {
         Ok(Self {
             child: Some(child),
             name: name.to_owned(),
+            group: false,
+        })
+    }
+
+    /// Spawns `cmd` (its stdio as the caller set it) as the leader of a new process group,
+    /// which [`ChildGuard::kill`] and the drop kill whole: a script such as launch.sh never
+    /// leaves the processes it started behind.
+    pub fn spawn_group(name: &str, cmd: &mut Command) -> std::io::Result<Self> {
+        use std::os::unix::process::CommandExt;
+        let child = cmd.process_group(0).spawn()?;
+        Ok(Self {
+            child: Some(child),
+            name: name.to_owned(),
+            group: true,
         })
     }
 
@@ -193,9 +209,13 @@ impl ChildGuard {
         }
     }
 
-    /// SIGKILL and reap.
+    /// SIGKILL (the whole group, for [`ChildGuard::spawn_group`]) and reap.
     pub fn kill(&mut self) {
         if let Some(mut c) = self.child.take() {
+            if self.group {
+                // SAFETY: kill(2) on the group our unreaped child leads.
+                unsafe { libc::kill(-(c.id() as i32), libc::SIGKILL) };
+            }
             let _ = c.kill();
             let _ = c.wait();
         }
@@ -289,4 +309,39 @@ pub fn write_mission(dir: &Path, prefix: &str, extra: &str) -> std::io::Result<P
     let path = dir.join("mission.toml");
     std::fs::write(&path, text)?;
     Ok(path)
+}
+
+/// `sim_world collect` at a test's size: `episodes` episodes of `ticks` ticks per string
+/// length, written into `dir/data`; returns the 18 cm and 30 cm datasets (seed 7, the seed
+/// [`write_mission`] sets).
+pub fn collect_datasets(
+    dir: &Path,
+    episodes: u32,
+    ticks: u32,
+) -> Result<[PathBuf; 2], HarnessError> {
+    let fail = |what: &str, e: &dyn std::fmt::Display| HarnessError(format!("{what}: {e}"));
+    let mission = write_mission(
+        dir,
+        &unique_prefix("collect"),
+        "[sim_world]\nduration_s = 1.0\n",
+    )
+    .map_err(|e| fail("writing the collect mission", &e))?;
+    let out = Command::new(bin("sim_world"))
+        .arg("--config")
+        .arg(&mission)
+        .arg("collect")
+        .args(["--episodes", &episodes.to_string()])
+        .args(["--ticks", &ticks.to_string()])
+        .arg("--quiet")
+        .arg("--out-dir")
+        .arg(dir.join("data"))
+        .output()
+        .map_err(|e| fail("running sim_world collect", &e))?;
+    if !out.status.success() {
+        return Err(fail(
+            "sim_world collect",
+            &String::from_utf8_lossy(&out.stderr),
+        ));
+    }
+    Ok(["18cm", "30cm"].map(|l| dir.join(format!("data/collect-{l}-seed7.mcap"))))
 }

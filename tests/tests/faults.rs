@@ -1,11 +1,14 @@
 //! Rows of the fault matrix (`harness::faults`, all of it in `scripts/faults.sh`), with the
 //! failsafes' requirements asserted: the real-drone path (rendered camera, real tracker,
 //! emulated Tello over loopback UDP, real tello_link) under a stopped planner, a killed and
-//! restarted link, a silent drone, and a planner killed for good. The PID
-//! controller flies, so no model needs training.
+//! restarted link, a frozen camera, a silent drone, and a planner killed for good; and
+//! launch.sh's restart of a killed link. The PID controller flies, so no model needs
+//! training.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
 
 use harness::faults::{self, Outcome, Scenario};
 use harness::mission_patch::write_patched;
@@ -114,6 +117,34 @@ fn a_restarted_link_takes_over_the_airborne_drone_without_a_second_take_off() {
 }
 
 #[test]
+fn a_frozen_camera_is_caught_by_the_tracker_and_the_drone_hovers_until_it_thaws() {
+    let (_, o, _tmp) = run("camera-frozen");
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
+    assert!(
+        hover <= HOVER_WITHIN_S,
+        "hover {hover:.3} s into the freeze: {}",
+        why(&o)
+    );
+    // Most of the freeze hovering (a tracker fooled by the repeats would score near 0).
+    assert!(o.hovering_share >= 0.5, "{}", why(&o));
+    let back = o
+        .to_recover_s
+        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
+    assert!(back <= 2.0, "{}", why(&o));
+    // Nothing was planned from a stale picture.
+    assert!(o.commands_during.0 <= 2, "{}", why(&o));
+    let tracker = o
+        .notes
+        .iter()
+        .find(|n| n.contains("repeated frames"))
+        .unwrap();
+    assert!(!tracker.contains(" 0 repeated frames"), "{tracker}");
+    assert_contained(&o);
+}
+
+#[test]
 fn a_silent_drone_is_flown_on_and_the_link_reconnects() {
     let (_, o, _tmp) = run("link-silent");
     // The drone still hears: the rc stream flies it; nothing exits, nothing lands.
@@ -148,4 +179,133 @@ fn a_planner_killed_for_good_hovers_the_drone_then_the_link_lands_it() {
         why(&o)
     );
     assert_contained(&o);
+}
+
+/// The pid of the `name` process running on bus prefix `prefix` (launch.sh gives it
+/// `--prefix <prefix><run id>_`).
+fn pid_of(name: &str, prefix: &str) -> Option<i32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+        let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
+        let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
+        let is_it = args.first()?.ends_with(name.as_bytes())
+            && args.iter().any(|a| a.starts_with(prefix.as_bytes()));
+        is_it.then_some(pid)
+    })
+}
+
+#[test]
+fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_off() {
+    let tmp = TempDir::new("launch_link").unwrap();
+    let domain = harness::DomainGuard::new("launch_link");
+    let scenario = faults::matrix()
+        .into_iter()
+        .find(|s| s.name == "kill-tello_link-for-good")
+        .unwrap();
+    let run_dir = tmp.path().join("run");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let (mission, _) =
+        faults::write_mission(&base(tmp.path()), &scenario, domain.prefix(), &run_dir).unwrap();
+    let (out, err) = (run_dir.join("launch.out"), run_dir.join("launch.err"));
+    let mut launch = harness::ChildGuard::spawn_group(
+        "launch.sh",
+        Command::new(workspace_root().join("scripts/launch.sh"))
+            .arg("--config")
+            .arg(&mission)
+            .arg("--no-build")
+            .env("LF_BIN_DIR", bin_dir())
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap()),
+    )
+    .unwrap();
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    let context = || format!("--- stdout:\n{}\n--- stderr:\n{}", read(&out), read(&err));
+    let wait_for = |what: &str, timeout_s: u64| {
+        let start = Instant::now();
+        while !read(&out).contains(what) {
+            assert!(
+                start.elapsed().as_secs() < timeout_s,
+                "no `{what}` within {timeout_s} s:\n{}",
+                context()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    };
+    // Airborne and flown by the planner for a few seconds.
+    wait_for("tello emulator listening", 30);
+    std::thread::sleep(Duration::from_secs(6));
+    let link = pid_of("tello_link", domain.prefix()).expect("no tello_link running");
+    let killed_ns = runtime::monotonic_ns();
+    // SAFETY: kill(2) on the pid just read from /proc, a process of this test's run.
+    unsafe { libc::kill(link, libc::SIGKILL) };
+    wait_for("drone airborne at start, taking over", 10);
+    std::thread::sleep(Duration::from_secs(2));
+    launch.signal(libc::SIGINT);
+    let status = launch
+        .wait_timeout(Duration::from_secs(15))
+        .expect("launch.sh did not stop");
+    let (stdout, stderr) = (read(&out), read(&err));
+    assert!(
+        !status.success(),
+        "a link died, so the run failed:\n{}",
+        context()
+    );
+    assert!(
+        stderr.contains("tello_link died in flight with status 137 (restarted)"),
+        "{}",
+        context()
+    );
+    assert!(
+        stdout.contains("sim_world link: the drone landed"),
+        "{}",
+        context()
+    );
+    // Taken over once, by the restart (a link that takes off does not print this).
+    assert_eq!(
+        stdout.matches("drone airborne at start").count(),
+        1,
+        "{}",
+        context()
+    );
+    // From the log: the drone hovered soon after the kill (sticks centred by the new link).
+    let log = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("log: "))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| panic!("no log: line\n{}", context()));
+    // Then it flies the planner's commands again (sticks off centre).
+    let (mut hover_ns, mut flying_ns) = (None, None);
+    flight_log::read_log(&log, |m| {
+        if m.topic != "latent_flight/sim_ground_truth" || flying_ns.is_some() {
+            return;
+        }
+        let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
+        let stamp = v["header"]["stamp_ns"].as_u64().unwrap();
+        match (hover_ns, v["hovering"] == 1) {
+            (None, true) if stamp > killed_ns => hover_ns = Some(stamp),
+            (Some(_), false) => flying_ns = Some(stamp),
+            _ => {}
+        }
+    })
+    .unwrap();
+    let secs = |ns: Option<u64>, what: &str| {
+        let ns = ns.unwrap_or_else(|| panic!("no {what} after the kill\n{}", context()));
+        (ns - killed_ns) as f64 * 1e-9
+    };
+    let (hover_s, flying_s) = (secs(hover_ns, "hover"), secs(flying_ns, "flight"));
+    println!(
+        "kill -9 tello_link under launch.sh: hover {hover_s:.3} s later, \
+         flying the plan {flying_s:.3} s later"
+    );
+    assert!(
+        hover_s <= 0.5,
+        "hover {hover_s:.3} s after the kill\n{}",
+        context()
+    );
+    assert!(
+        flying_s <= 2.0,
+        "flying {flying_s:.3} s after the kill\n{}",
+        context()
+    );
+    assert!(harness::wait_for_no_leftovers(domain.prefix(), Duration::from_secs(3)).is_empty());
 }

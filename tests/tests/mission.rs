@@ -10,34 +10,13 @@ use harness::{bin, bin_dir, workspace_root, DomainGuard, TempDir};
 
 /// Collects two small datasets and trains a small latent model into `dir/models`.
 fn model(dir: &Path) -> PathBuf {
-    let mission =
-        harness::write_mission(dir, "lft_mission_", "[sim_world]\nduration_s = 1.0\n").unwrap();
-    let out = Command::new(bin("sim_world"))
-        .arg("--config")
-        .arg(&mission)
-        .args([
-            "collect",
-            "--episodes",
-            "12",
-            "--ticks",
-            "120",
-            "--quiet",
-            "--out-dir",
-        ])
-        .arg(dir.join("data"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let [short, long] = harness::collect_datasets(dir, 12, 120).unwrap();
     let model = dir.join("models/latent.safetensors");
     let out = Command::new(bin("train"))
         .arg("--data")
-        .arg(dir.join("data/collect-18cm-seed7.mcap"))
+        .arg(short)
         .arg("--data")
-        .arg(dir.join("data/collect-30cm-seed7.mcap"))
+        .arg(long)
         .arg("--out")
         .arg(&model)
         .args([

@@ -17,6 +17,10 @@ mod telemetry;
 struct Cli {
     #[command(flatten)]
     process: runtime::ProcessArgs,
+    /// Restarted by a supervisor (launch.sh) after the link died: take over an airborne
+    /// drone, never take off; a drone on the ground is left there and the link exits.
+    #[arg(long)]
+    take_over: bool,
 }
 
 fn main() -> ExitCode {
@@ -24,6 +28,11 @@ fn main() -> ExitCode {
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let ctx = cli.process.start("tello_link")?;
         let cfg = config::LinkConfig::from_mission(&ctx.mission)?;
-        run::run(&cfg, &ctx)
+        let start = if cli.take_over {
+            run::Start::TakeOver
+        } else {
+            run::Start::Mission
+        };
+        run::run(&cfg, start, &ctx)
     })
 }

@@ -134,8 +134,17 @@ fn land(client: &mut TelloClient, events: &mut Vec<Event>) -> anyhow::Result<()>
     Ok(())
 }
 
+/// How the link starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// As the mission says: take off (`takeoff`), or take over a drone already airborne.
+    Mission,
+    /// After a crash of the link: take over an airborne drone, never take off.
+    TakeOver,
+}
+
 /// Runs the link until shutdown; lands on the way out.
-pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
+pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, bus, shutdown) = (&ctx.clock, &ctx.bus, &ctx.shutdown);
     let period_ns = (clock.period_s * 1e9) as u64;
     let commands = bus.subscriber(VELOCITY_COMMAND, 16)?;
@@ -197,6 +206,12 @@ pub fn run(cfg: &LinkConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
         println!("tello_link: drone airborne at start, taking over");
         client.send_rc(HOVER)?;
         flight = FlightState::Flying;
+    } else if start == Start::TakeOver {
+        // Nothing flying to look after, and a supervisor's restart must never take off.
+        println!("tello_link: the drone is not airborne: nothing to take over");
+        let _ = health.report(&mut stats, ProcessState::Stopping, 0);
+        runtime::linger();
+        return Ok(ExitCode::SUCCESS);
     } else if cfg.takeoff {
         match battery {
             Some(b) if b < cfg.min_battery_pct => bail!(

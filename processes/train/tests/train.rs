@@ -4,33 +4,13 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use harness::{bin, write_mission, TempDir};
+use harness::TempDir;
 use mbrl::model::model_file::ModelFile;
 
 const TRAIN: &str = env!("CARGO_BIN_EXE_train");
 
 fn collect(dir: &Path) {
-    let mission = write_mission(dir, "lft_train_", "[sim_world]\nduration_s = 1.0\n").unwrap();
-    let out = Command::new(bin("sim_world"))
-        .arg("--config")
-        .arg(&mission)
-        .args([
-            "collect",
-            "--episodes",
-            "4",
-            "--ticks",
-            "60",
-            "--quiet",
-            "--out-dir",
-        ])
-        .arg(dir.join("data"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    harness::collect_datasets(dir, 4, 60).unwrap();
 }
 
 fn train(dir: &Path, out: &str, extra: &[&str]) -> Output {
