@@ -14,11 +14,11 @@ use harness::faults::{self, Outcome, Scenario};
 use harness::mission_patch::write_patched;
 use harness::{bin_dir, workspace_root, TempDir};
 
-/// The failsafe hover must come within 0.5 s; these tests observe it through debug builds
-/// of sim_world, whose loop renders 640x480 frames between looks at the emulated drone, so
-/// under CI load the moment is seen up to ~0.1 s late (the release-built matrix, whose
-/// observation is prompt, measures 0.16-0.38 s: results/faults.md).
-const HOVER_WITHIN_S: f64 = 0.6;
+/// The failsafe hover must come within 0.5 s (the release-built matrix measures 0.16-0.38 s:
+/// results/faults.md). Debug builds see it as promptly since the renderer's noise source is
+/// optimised in them too (Cargo.toml); before, sim_world's debug loop spent 24 ms of each
+/// 33 ms frame rendering and saw the hover up to 0.3 s late.
+const HOVER_WITHIN_S: f64 = 0.5;
 
 /// `config/sim_rig.toml` as the tests fly it: PID, no estimator (no model to train).
 fn base(dir: &Path) -> PathBuf {
