@@ -60,6 +60,30 @@ fn why(o: &Outcome) -> String {
     s
 }
 
+/// The drone hovered within [`HOVER_WITHIN_S`] of the fault (`after`: which, for the message).
+fn assert_hovered(o: &Outcome, after: &str) {
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover {after}: {}", why(o)));
+    assert!(
+        hover <= HOVER_WITHIN_S,
+        "hover {hover:.3} s {after}: {}",
+        why(o)
+    );
+}
+
+/// The drone flew on commands again within 2 s of the fault's end.
+fn assert_recovered(o: &Outcome) {
+    let back = o
+        .to_recover_s
+        .unwrap_or_else(|| panic!("no recovery: {}", why(o)));
+    assert!(
+        back <= 2.0,
+        "recovered {back:.3} s after the fault: {}",
+        why(o)
+    );
+}
+
 /// Nothing else exited, everything stopped cleanly, and the log holds what the bus carried.
 fn assert_contained(o: &Outcome) {
     assert!(o.unexpected_exits.is_empty(), "{}", why(o));
@@ -70,22 +94,8 @@ fn assert_contained(o: &Outcome) {
 #[test]
 fn a_stopped_planner_makes_the_drone_hover_and_sigcont_resumes_the_flight() {
     let (_, o, _tmp) = run("stop-mpc_planner");
-    let hover = o
-        .to_hover_s
-        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
-    assert!(
-        hover <= HOVER_WITHIN_S,
-        "hover {hover:.3} s after SIGSTOP: {}",
-        why(&o)
-    );
-    let back = o
-        .to_recover_s
-        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
-    assert!(
-        back <= 2.0,
-        "recovered {back:.3} s after SIGCONT: {}",
-        why(&o)
-    );
+    assert_hovered(&o, "after SIGSTOP");
+    assert_recovered(&o);
     assert_eq!(
         o.commands_during.0,
         0,
@@ -109,30 +119,17 @@ fn a_restarted_link_takes_over_the_airborne_drone_without_a_second_take_off() {
         why(&o)
     );
     assert!(o.landed_after_s.is_none(), "{}", why(&o));
-    let back = o
-        .to_recover_s
-        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
-    assert!(back <= 2.0, "{}", why(&o));
+    assert_recovered(&o);
     assert_contained(&o);
 }
 
 #[test]
 fn a_frozen_camera_is_caught_by_the_tracker_and_the_drone_hovers_until_it_thaws() {
     let (_, o, _tmp) = run("camera-frozen");
-    let hover = o
-        .to_hover_s
-        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
-    assert!(
-        hover <= HOVER_WITHIN_S,
-        "hover {hover:.3} s into the freeze: {}",
-        why(&o)
-    );
+    assert_hovered(&o, "into the freeze");
     // Most of the freeze hovering (a tracker fooled by the repeats would score near 0).
     assert!(o.hovering_share >= 0.5, "{}", why(&o));
-    let back = o
-        .to_recover_s
-        .unwrap_or_else(|| panic!("no recovery: {}", why(&o)));
-    assert!(back <= 2.0, "{}", why(&o));
+    assert_recovered(&o);
     // Nothing was planned from a stale picture.
     assert!(o.commands_during.0 <= 2, "{}", why(&o));
     let tracker = o
@@ -161,14 +158,7 @@ fn a_silent_drone_is_flown_on_and_the_link_reconnects() {
 #[test]
 fn a_planner_killed_for_good_hovers_the_drone_then_the_link_lands_it() {
     let (_, o, _tmp) = run("kill-mpc_planner-for-good");
-    let hover = o
-        .to_hover_s
-        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
-    assert!(
-        hover <= HOVER_WITHIN_S,
-        "hover {hover:.3} s after kill -9: {}",
-        why(&o)
-    );
+    assert_hovered(&o, "after kill -9");
     // tello_link.land_after_s = 3 of silence (counted from the last command's deadline).
     let landed = o
         .landed_after_s

@@ -198,40 +198,40 @@ fn in_real_time_the_camera_runs_at_30_hz_and_silence_means_hover() {
     assert_domain_closes(&prefix);
 }
 
+/// Runs sim_world on a mission of `sections`; whether it succeeded, and its stderr.
+fn try_mission(dir: &std::path::Path, prefix: &str, sections: &str) -> (bool, String) {
+    let mission = write_mission(dir, prefix, sections).unwrap();
+    let out = Command::new(SIM_WORLD)
+        .arg("--config")
+        .arg(&mission)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 #[test]
 fn a_bad_world_parameter_is_named() {
     let dir = TempDir::new("simworld_bad").unwrap();
     let domain = harness::DomainGuard::new("simworld_bad");
-    let prefix = domain.prefix().to_owned();
-    let mission = write_mission(
+    let (ok, err) = try_mission(
         dir.path(),
-        &prefix,
+        domain.prefix(),
         "[sim_world]\nduration_s = 1.0\n[sim_world.world.drone]\ntau_v_s = -1.0\n",
-    )
-    .unwrap();
-    let out = Command::new(SIM_WORLD)
-        .arg("--config")
-        .arg(&mission)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    );
+    assert!(!ok);
     assert!(
         err.contains("sim_world.world") && err.contains("tau_v_s"),
         "{err}"
     );
-    let mission = write_mission(
+    let (ok, err) = try_mission(
         dir.path(),
-        &prefix,
+        domain.prefix(),
         "[sim_world]\nduration_s = 1.0\n[sim_world.world.drone]\ntau_vs = 0.3\n",
-    )
-    .unwrap();
-    let out = Command::new(SIM_WORLD)
-        .arg("--config")
-        .arg(&mission)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    );
+    assert!(!ok);
     assert!(err.contains("sim_world.world.drone.tau_vs"), "{err}");
 }
 
@@ -387,23 +387,8 @@ fn overlapping_link_fault_windows_are_refused_by_name() {
     let dir = TempDir::new("simworld_overlap").unwrap();
     let domain = harness::DomainGuard::new("simworld_overlap");
     let run = |windows: &str| {
-        let mission = write_mission(
-            dir.path(),
-            domain.prefix(),
-            &format!(
-                "[sim_world]\nduration_s = 1.0\n[sim_world.link]\nlisten = \"127.0.0.1:0\"\n{windows}"
-            ),
-        )
-        .unwrap();
-        let out = Command::new(SIM_WORLD)
-            .arg("--config")
-            .arg(&mission)
-            .output()
-            .unwrap();
-        (
-            out.status.success(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
+        let link = "[sim_world]\nduration_s = 1.0\n[sim_world.link]\nlisten = \"127.0.0.1:0\"\n";
+        try_mission(dir.path(), domain.prefix(), &format!("{link}{windows}"))
     };
     // A whole-flight window (no bounds) and a burst inside it: which one holds is ambiguous.
     let (ok, err) = run("[[sim_world.link.faults]]\nloss_pct = 20.0\n\
