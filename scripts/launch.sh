@@ -72,8 +72,11 @@ print(bus["prefix"])
 print((path.parent / logger["dir"]).resolve())
 print(launch.get("duration_s", ""))
 print(" ".join(p for p in launch["processes"] if p != "logger"))
-model = cfg.get("mpc_planner", {}).get("model")
-print((path.parent / model).resolve() if isinstance(model, str) else "")
+# Only a model-based planner of this process set loads its model (PID needs none).
+planner = cfg.get("mpc_planner", {})
+model = planner.get("model")
+uses_model = "mpc_planner" in launch["processes"] and planner.get("controller") != "pid"
+print((path.parent / model).resolve() if isinstance(model, str) and uses_model else "")
 EOF
 ) || exit 2
 [ "${#settings[@]}" -eq 5 ] || { echo "launch.sh: could not read $config" >&2; exit 2; }
