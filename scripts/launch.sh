@@ -214,7 +214,7 @@ stop "$logger_pid" logger
 
 failed=0
 for status in "${link_deaths[@]}"; do
-    echo "launch.sh: tello_link died in flight with status $status (restarted)" >&2
+    echo "launch.sh: tello_link died with status $status (restarted with --take-over)" >&2
     failed=1
 done
 for i in "${!pids[@]}"; do

@@ -14,7 +14,7 @@ use harness::faults::{self, Outcome, Scenario};
 use harness::mission_patch::write_patched;
 use harness::{bin_dir, workspace_root, TempDir};
 
-/// The failsafe hover must come within 0.5 s (the release-built matrix measures 0.16-0.38 s:
+/// The failsafe hover must come within 0.5 s (the release-built matrix measures 0.15-0.30 s:
 /// results/faults.md). Debug builds see it as promptly since the renderer's noise source is
 /// optimised in them too (Cargo.toml); before, sim_world's debug loop spent 24 ms of each
 /// 33 ms frame rendering and saw the hover up to 0.3 s late.
@@ -241,7 +241,7 @@ fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_
         context()
     );
     assert!(
-        stderr.contains("tello_link died in flight with status 137 (restarted)"),
+        stderr.contains("tello_link died with status 137 (restarted with --take-over)"),
         "{}",
         context()
     );

@@ -18,7 +18,8 @@ struct Cli {
     #[command(flatten)]
     process: runtime::ProcessArgs,
     /// Restarted by a supervisor (launch.sh) after the link died: take over an airborne
-    /// drone, never take off; a drone on the ground is left there and the link exits.
+    /// drone, never take off; a drone on the ground is left there, one that sends no state
+    /// is told to land, and the link exits.
     #[arg(long)]
     take_over: bool,
 }

@@ -207,8 +207,16 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
         client.send_rc(HOVER)?;
         flight = FlightState::Flying;
     } else if start == Start::TakeOver {
-        // Nothing flying to look after, and a supervisor's restart must never take off.
-        println!("tello_link: the drone is not airborne: nothing to take over");
+        // A supervisor's restart never takes off. A drone whose state says it is down is
+        // left alone; one that says nothing may be up and deaf to nothing but state, so it
+        // is told to land (harmless on the ground).
+        if first.is_some() {
+            println!("tello_link: the drone is not airborne: nothing to take over");
+        } else {
+            tracing::warn!("no state from the drone: landing it, in case it is airborne");
+            println!("tello_link: no state from the drone: sent land");
+            land(&mut client, &mut events)?;
+        }
         let _ = health.report(&mut stats, ProcessState::Stopping, 0);
         runtime::linger();
         return Ok(ExitCode::SUCCESS);
