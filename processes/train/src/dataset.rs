@@ -1,14 +1,73 @@
 //! Reading datasets (logs of `sim_world collect`, or of real flights with the latent label in
 //! their `dataset` metadata) into episodes of ticks for [`mbrl::model::history`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
+use flight_log::LogError;
 use mbrl::model::history::{normalise_obs, Tick};
 use shared_types::topics::{PAYLOAD_OBSERVATION, TASK_EVENT, VELOCITY_COMMAND};
 use shared_types::{
     PayloadObservation, TaskEvent, TaskEventKind, TrackState, VelocityCommand, WireMessage,
 };
+
+/// Why a dataset could not be read; every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The file could not be read.
+    #[error("reading {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a readable log.
+    #[error("reading {path}: {source}")]
+    Log {
+        /// The file.
+        path: PathBuf,
+        /// What the log reader said.
+        source: LogError,
+    },
+    /// A message did not decode.
+    #[error("{path}: message on {topic} (log time {log_time_ns} ns): {reason}")]
+    Message {
+        /// The file.
+        path: PathBuf,
+        /// Its topic.
+        topic: String,
+        /// Its log time.
+        log_time_ns: u64,
+        /// What was wrong with it.
+        reason: String,
+    },
+    /// No `dataset` metadata record: a log, but not a dataset.
+    #[error("{path}: no `dataset` metadata record (not a dataset?)")]
+    NotADataset {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The `dataset` record has no `latent` label.
+    #[error("{path}: `dataset` metadata has no `latent` label")]
+    NoLabel {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The `latent` label is not a comma-separated list of numbers.
+    #[error("{path}: latent label {label:?} is not a list of numbers")]
+    BadLabel {
+        /// The file.
+        path: PathBuf,
+        /// The label as written.
+        label: String,
+    },
+    /// No episode has two ticks, so there is no transition to learn from.
+    #[error("{path}: no episode with two or more ticks")]
+    NoEpisodes {
+        /// The file.
+        path: PathBuf,
+    },
+}
 
 /// One dataset file.
 #[derive(Debug, Clone)]
@@ -30,23 +89,26 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 /// Reads one dataset; every malformed message is an error naming the file, topic and step.
-pub fn read(path: &Path) -> anyhow::Result<Dataset> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+pub fn read(path: &Path) -> Result<Dataset, DatasetError> {
+    let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     parse(path, &bytes)
 }
 
 /// [`read`] on a file's bytes; `path` names it in errors.
-pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
     let mut episodes: Vec<Vec<Tick>> = Vec::new();
     let mut pending: Option<(u64, Option<[f32; 3]>)> = None;
-    let mut error: Option<anyhow::Error> = None;
+    let mut error: Option<DatasetError> = None;
     let summary = flight_log::read_log_bytes(path, bytes, |m| {
         if error.is_some() {
             return;
         }
-        let result = (|| -> anyhow::Result<()> {
+        let result = (|| -> Result<(), String> {
             if m.topic == TASK_EVENT.info.name {
-                let e = TaskEvent::from_json(m.data).map_err(anyhow::Error::msg)?;
+                let e = TaskEvent::from_json(m.data)?;
                 if e.kind()
                     .is_some_and(|k| k == TaskEventKind::PathStart || k.flushes_adaptation())
                 {
@@ -54,7 +116,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
                     pending = None;
                 }
             } else if m.topic == PAYLOAD_OBSERVATION.info.name {
-                let o = PayloadObservation::from_json(m.data).map_err(anyhow::Error::msg)?;
+                let o = PayloadObservation::from_json(m.data)?;
                 let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held))
                     && o.u_px.is_finite()
                     && o.v_px.is_finite()
@@ -64,7 +126,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
                     tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
                 ));
             } else if m.topic == VELOCITY_COMMAND.info.name {
-                let c = VelocityCommand::from_json(m.data).map_err(anyhow::Error::msg)?;
+                let c = VelocityCommand::from_json(m.data)?;
                 // The command of tick k follows observation k in the file.
                 if let Some((step, obs)) = pending.take() {
                     if step == c.header.step {
@@ -82,43 +144,41 @@ pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
             }
             Ok(())
         })();
-        if let Err(e) = result {
-            error = Some(e.context(format!(
-                "{}: message on {} (log time {} ns)",
-                path.display(),
-                m.topic,
-                m.log_time_ns
-            )));
+        if let Err(reason) = result {
+            error = Some(DatasetError::Message {
+                path: path.to_owned(),
+                topic: m.topic.to_owned(),
+                log_time_ns: m.log_time_ns,
+                reason,
+            });
         }
     })
-    .with_context(|| format!("reading {}", path.display()))?;
+    .map_err(|source| DatasetError::Log {
+        path: path.to_owned(),
+        source,
+    })?;
     if let Some(e) = error {
         return Err(e);
     }
     if let Some(damage) = &summary.damage {
         tracing::warn!(path = %path.display(), "dataset truncated ({damage}); using what was read");
     }
-    let meta = summary.metadata.get("dataset").with_context(|| {
-        format!(
-            "{}: no `dataset` metadata record (not a dataset?)",
-            path.display()
-        )
-    })?;
-    let label_text = meta.get("latent").with_context(|| {
-        format!(
-            "{}: `dataset` metadata has no `latent` label",
-            path.display()
-        )
+    let meta = summary
+        .metadata
+        .get("dataset")
+        .ok_or_else(|| DatasetError::NotADataset {
+            path: path.to_owned(),
+        })?;
+    let label_text = meta.get("latent").ok_or_else(|| DatasetError::NoLabel {
+        path: path.to_owned(),
     })?;
     let label = label_text
         .split(',')
         .map(|s| s.trim().parse::<f32>())
         .collect::<Result<Vec<_>, _>>()
-        .with_context(|| {
-            format!(
-                "{}: latent label {label_text:?} is not a list of numbers",
-                path.display()
-            )
+        .map_err(|_| DatasetError::BadLabel {
+            path: path.to_owned(),
+            label: label_text.clone(),
         })?;
     let name = meta
         .get("string_length_m")
@@ -130,7 +190,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
         .unwrap_or_else(|| path.display().to_string());
     episodes.retain(|e| e.len() > 1);
     if episodes.is_empty() {
-        bail!("{}: no episode with two or more ticks", path.display());
+        return Err(DatasetError::NoEpisodes {
+            path: path.to_owned(),
+        });
     }
     Ok(Dataset {
         episodes,
@@ -138,4 +200,115 @@ pub fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<Dataset> {
         name,
         hash: fnv1a(bytes),
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use flight_log::{LogWriter, RunMetadata};
+    use shared_types::Header;
+
+    /// A log of one episode of `ticks` ticks, with `dataset` metadata `meta` (none if `None`).
+    fn log(dir: &Path, name: &str, meta: Option<&[(&str, &str)]>, ticks: u64) -> PathBuf {
+        let path = dir.join(name);
+        let mut w = LogWriter::create(&path, 1).unwrap();
+        let obs = w
+            .add_topic::<PayloadObservation>(&PAYLOAD_OBSERVATION.info)
+            .unwrap();
+        let cmd = w
+            .add_topic::<VelocityCommand>(&VELOCITY_COMMAND.info)
+            .unwrap();
+        if let Some(meta) = meta {
+            let m: RunMetadata = meta
+                .iter()
+                .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+                .collect();
+            w.write_metadata("dataset", &m).unwrap();
+        }
+        for k in 0..ticks {
+            let header = Header {
+                step: k,
+                stamp_ns: k * 250_000_000,
+                seq: k,
+            };
+            let o = PayloadObservation {
+                header,
+                u_px: 320.0,
+                v_px: 240.0,
+                area_px: 400.0,
+                track_state: TrackState::Stable.to_wire(),
+                ..Default::default()
+            };
+            w.write(obs, &o, header.stamp_ns).unwrap();
+            let c = VelocityCommand {
+                header,
+                vx: 0.1,
+                ..Default::default()
+            };
+            w.write(cmd, &c, header.stamp_ns + 1).unwrap();
+        }
+        w.finish().unwrap();
+        path
+    }
+
+    #[test]
+    fn a_dataset_reads_and_each_defect_is_its_own_error_naming_the_file() {
+        let dir = std::env::temp_dir().join(format!("lft_dataset_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = log(
+            &dir,
+            "good.mcap",
+            Some(&[("latent", "1.0"), ("string_length_m", "0.3")]),
+            5,
+        );
+        let d = read(&good).unwrap();
+        assert_eq!((d.episodes.len(), d.episodes[0].len()), (1, 5));
+        assert_eq!(
+            (d.label.as_slice(), d.name.as_str()),
+            (&[1.0][..], "string 0.3 m")
+        );
+
+        let cases = [
+            (log(&dir, "plain.mcap", None, 5), "no `dataset` metadata"),
+            (
+                log(&dir, "nolabel.mcap", Some(&[("string_length_m", "0.3")]), 5),
+                "no `latent` label",
+            ),
+            (
+                log(&dir, "badlabel.mcap", Some(&[("latent", "1.0,x")]), 5),
+                "not a list of numbers",
+            ),
+            (
+                log(&dir, "short.mcap", Some(&[("latent", "1.0")]), 1),
+                "no episode with two",
+            ),
+        ];
+        for (path, what) in &cases {
+            let e = read(path).unwrap_err();
+            let text = e.to_string();
+            assert!(
+                text.contains(&path.display().to_string()) && text.contains(what),
+                "{text}"
+            );
+        }
+        assert!(matches!(
+            read(&cases[0].0),
+            Err(DatasetError::NotADataset { .. })
+        ));
+        assert!(matches!(
+            read(&cases[2].0),
+            Err(DatasetError::BadLabel { .. })
+        ));
+        assert!(matches!(
+            read(&dir.join("missing.mcap")),
+            Err(DatasetError::Io { .. })
+        ));
+        std::fs::write(dir.join("text.mcap"), "not a log").unwrap();
+        assert!(matches!(
+            read(&dir.join("text.mcap")),
+            Err(DatasetError::Log { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

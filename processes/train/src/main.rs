@@ -98,7 +98,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .data
         .iter()
         .map(|p| dataset::read(p))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     let layout = HistoryLayout {
         obs_history: cli.history,
         action_history: cli.history,
