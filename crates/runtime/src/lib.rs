@@ -48,4 +48,4 @@ pub use publisher::{linger, Publisher, LINGER};
 pub use sequence::{SequenceCheck, SequenceTracker};
 pub use shutdown::Shutdown;
 pub use subscriber::{Subscriber, SubscriberStats};
-pub use tick_clock::{is_future_tick, TickClock, MAX_TICKS_AHEAD};
+pub use tick_clock::{is_future_stamp, is_future_tick, TickClock, MAX_TICKS_AHEAD};

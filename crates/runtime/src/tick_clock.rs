@@ -21,6 +21,12 @@ pub fn is_future_tick(step: u64, now_ns: u64, period_ns: u64) -> bool {
     step > now_ns / period_ns.max(1) + MAX_TICKS_AHEAD
 }
 
+/// Whether a message stamped `stamp_ns` (monotonic) claims a time more than one period of
+/// `period_ns` after `now_ns`: a confused clock or sender, no picture of now.
+pub fn is_future_stamp(stamp_ns: u64, now_ns: u64, period_ns: u64) -> bool {
+    stamp_ns > now_ns.saturating_add(period_ns)
+}
+
 /// A wall-clock tick grid of one period.
 #[derive(Debug, Clone)]
 pub struct TickClock {
@@ -96,5 +102,16 @@ mod tests {
         assert!(is_future_tick(u64::MAX, now, period));
         // A zero period (never configured so) does not divide by zero.
         assert!(!is_future_tick(0, now, 0));
+    }
+
+    #[test]
+    fn a_stamp_up_to_one_period_ahead_is_now_and_beyond_it_the_future() {
+        let period = 250_000_000;
+        let now = 1_000 * period;
+        for stamp in [0, now, now + period] {
+            assert!(!is_future_stamp(stamp, now, period), "stamp {stamp}");
+        }
+        assert!(is_future_stamp(now + period + 1, now, period));
+        assert!(!is_future_stamp(u64::MAX, u64::MAX, period), "no overflow");
     }
 }

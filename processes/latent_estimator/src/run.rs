@@ -363,7 +363,7 @@ fn realtime(
                 let now_ns = runtime::monotonic_ns();
                 inputs.observations.drain(|o| {
                     // A picture from the future is no picture: never paired with a command.
-                    if o.header.stamp_ns > now_ns + period_ns {
+                    if runtime::is_future_stamp(o.header.stamp_ns, now_ns, period_ns) {
                         est.refused += 1;
                     } else {
                         est.on_observation(&o);

@@ -486,7 +486,7 @@ fn realtime(
         // Fresh: taken within the last period, and not stamped in the future (a
         // confused clock or sender); anything else is no picture of now, so plan blind.
         let fresh = newest.filter(|o| {
-            o.header.stamp_ns <= start_ns + period_ns
+            !runtime::is_future_stamp(o.header.stamp_ns, start_ns, period_ns)
                 && start_ns.saturating_sub(o.header.stamp_ns) <= max_age_ns
         });
         if newest.is_some() && fresh.is_none() {
