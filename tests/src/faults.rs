@@ -287,13 +287,6 @@ fn err(context: &str, e: impl std::fmt::Display) -> HarnessError {
     HarnessError(format!("{context}: {e}"))
 }
 
-fn free_udp_port() -> Result<u16, HarnessError> {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .map(|a| a.port())
-        .map_err(|e| err("finding a free UDP port", e))
-}
-
 /// Writes the scenario's mission: `base` (a mission file of the real-drone path, such as
 /// `config/sim_rig.toml`) with this run's prefix, logger directory and loopback ports, and
 /// the scenario's patch. Returns it and its `[launch] processes`.
@@ -303,7 +296,7 @@ pub fn write_mission(
     prefix: &str,
     dir: &Path,
 ) -> Result<(PathBuf, Vec<String>), HarnessError> {
-    let (drone, state) = (free_udp_port()?, free_udp_port()?);
+    let (drone, state) = (crate::free_udp_port()?, crate::free_udp_port()?);
     let from = FAULT_AT_S;
     let to = FAULT_AT_S + scenario.fault_len_s();
     let mut patch = format!(

@@ -269,6 +269,15 @@ pub fn wait_for_line(
     None
 }
 
+/// A loopback UDP port that was free a moment ago (bound, read, released), for a test's own
+/// emulated drone and link.
+pub fn free_udp_port() -> Result<u16, HarnessError> {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| HarnessError(format!("finding a free UDP port: {e}")))
+}
+
 /// A directory removed with everything in it when dropped (kept, and its path printed,
 /// when `LFT_KEEP_TEST_DIRS` is set: a failed run's logs and process output to read).
 #[derive(Debug)]

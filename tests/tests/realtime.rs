@@ -164,14 +164,10 @@ fn the_real_drone_path_keeps_flying_through_loss_and_duplicates_and_sigint_lands
     let tmp = TempDir::new("rt_link").unwrap();
     let domain = DomainGuard::new("rt_link");
     let prefix = domain.prefix().to_owned();
-    let free_port = || {
-        std::net::UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port()
-    };
-    let (drone, state) = (free_port(), free_port());
+    let (drone, state) = (
+        harness::free_udp_port().unwrap(),
+        harness::free_udp_port().unwrap(),
+    );
     let iox = workspace_root().join("config/iceoryx2.toml");
     let config = tmp.path().join("link.toml");
     std::fs::write(

@@ -86,11 +86,7 @@ fn link_mission(
     drone: &UdpSocket,
     extra: &str,
 ) -> (std::path::PathBuf, u16) {
-    let state_port = UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let state_port = harness::free_udp_port().unwrap();
     let config = write_mission(
         dir,
         prefix,
