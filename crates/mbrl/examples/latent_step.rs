@@ -8,9 +8,10 @@
 use std::time::Instant;
 
 use mbrl::model::ensemble_mlp::Activation;
-use mbrl::model::latent::{InferenceConfig, LatentPosterior};
+use mbrl::model::online_posterior::InferenceConfig;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::Transitions;
+use mbrl::model::variational_posterior::VariationalPosterior;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -31,6 +32,7 @@ fn main() {
         input_dim: 66,
         target_dim: 3,
         tasks: Vec::new(),
+        episodes: Vec::new(),
     };
     println!("latent_step: 5 members, 67 -> 200 -> 200 -> 200 -> 6, one thread");
     println!(
@@ -39,10 +41,10 @@ fn main() {
     );
     let mut p50s = Vec::new();
     for batch in [16usize, 300] {
-        let mut q = LatentPosterior::new(
+        let mut q = VariationalPosterior::new(
             &model,
             1,
-            InferenceConfig {
+            &InferenceConfig {
                 batch,
                 ..Default::default()
             },
@@ -50,7 +52,7 @@ fn main() {
         let mut us = Vec::new();
         for i in 0..300 {
             let t = Instant::now();
-            q.step(&model, &window, &mut rng);
+            q.step(&model, &window, 0, &mut rng);
             if i >= 20 {
                 us.push(t.elapsed().as_secs_f64() * 1e6);
             }

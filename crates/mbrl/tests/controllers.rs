@@ -1,9 +1,10 @@
 //! Controllers in closed loop with the simulator.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use mbrl::model::history::{transitions, HistoryLayout};
-use mbrl::model::latent::{InferenceConfig, LatentPosterior};
+use mbrl::model::history::HistoryLayout;
+use mbrl::model::online_posterior::{InferenceConfig, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use mbrl::model::task_window::TaskWindow;
 use mbrl::planning::cem::CemConfig;
 use mbrl::planning::controllers::{
     Controller, ControllerKind, MpcController, PidController, PidGains,
@@ -69,36 +70,30 @@ fn fly_circle(
     let mut errors = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // Online inference from the transitions flown so far (the estimator's job).
-    let mut posterior = infer.map(|(m, _)| {
-        LatentPosterior::new(
-            m,
-            1,
-            InferenceConfig {
-                lr: 0.05,
-                ..Default::default()
-            },
-        )
+    let mut posterior = infer.map(|(m, layout)| {
+        let q = OnlinePosterior::new(m, 1, &InferenceConfig::default()).unwrap();
+        (q, TaskWindow::new(layout, 400))
     });
-    let mut flown: Vec<mbrl::model::history::Tick> = Vec::new();
     for k in 0..ticks {
         let o = observe(&w, k);
         follower.tick(o);
         follower.goals(&mut goals);
-        if let (Some((model, layout)), Some(q)) = (infer, posterior.as_mut()) {
-            let window = transitions(layout, &[(flown.clone(), 0)]);
-            if window.rows() > 0 {
-                q.run(
-                    model,
-                    &window,
-                    &mut rng,
-                    25,
-                    std::time::Duration::from_secs(5),
-                );
-                controller.set_latent(&q.q);
-            }
+        if let (Some((model, _)), Some((q, window))) = (infer, posterior.as_mut()) {
+            window.observe(k, o);
+            q.fit(
+                model,
+                window.rows(),
+                window.first_id(),
+                &mut rng,
+                25,
+                std::time::Duration::MAX,
+            );
+            controller.set_latent(q.posterior());
         }
         let c = controller.act(o, &goals);
-        flown.push(mbrl::model::history::Tick { obs: o, action: c });
+        if let Some((_, window)) = posterior.as_mut() {
+            window.act(k, c);
+        }
         if let Some(o) = o {
             if follower.started() || k >= 8 {
                 let g = goals[0];

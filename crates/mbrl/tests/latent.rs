@@ -3,9 +3,13 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use mbrl::model::ensemble_mlp::Activation;
-use mbrl::model::latent::{InferenceConfig, LatentMode, LatentPosterior, LatentTraining};
+use mbrl::model::grid_posterior::GridPosterior;
+use mbrl::model::latent::{LatentMode, LatentTraining};
+use mbrl::model::online_posterior::{InferenceConfig, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::{train, TrainConfig, Transitions};
+use mbrl::model::variational_posterior::VariationalPosterior;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -21,6 +25,7 @@ fn data(rows_per_task: usize, tasks: &[usize], seed: u64) -> Transitions {
         input_dim: 2,
         target_dim: 1,
         tasks: Vec::new(),
+        episodes: Vec::new(),
     };
     for &task in tasks {
         for _ in 0..rows_per_task {
@@ -60,18 +65,15 @@ fn meta_train(mode: LatentMode) -> ProbabilisticEnsemble {
 /// Online inference on fresh data of `task`; returns the posterior mean after each step.
 fn infer(model: &ProbabilisticEnsemble, task: usize, steps: usize) -> Vec<f32> {
     let window = data(40, &[task], 50 + task as u64);
-    let mut q = LatentPosterior::new(
-        model,
-        1,
-        InferenceConfig {
-            lr: 0.05,
-            ..Default::default()
-        },
-    );
+    let cfg = InferenceConfig {
+        lr: 0.05,
+        ..Default::default()
+    };
+    let mut q = VariationalPosterior::new(model, 1, &cfg);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     (0..steps)
         .map(|_| {
-            q.step(model, &window, &mut rng);
+            q.step(model, &window, 0, &mut rng);
             q.q.mean[0]
         })
         .collect()
@@ -119,52 +121,97 @@ fn unstructured_meta_training_separates_the_tasks_and_inference_picks_the_right_
     }
 }
 
-#[test]
-fn inference_stops_at_its_step_count_or_its_time_budget() {
-    let model = meta_train(LatentMode::Structured {
+fn structured() -> ProbabilisticEnsemble {
+    meta_train(LatentMode::Structured {
         labels: vec![vec![-1.0], vec![1.0]],
-    });
-    let window = data(40, &[1], 9);
-    let mut q = LatentPosterior::new(&model, 1, InferenceConfig::default());
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    assert_eq!(
-        q.run(
-            &model,
-            &window,
-            &mut rng,
-            25,
-            std::time::Duration::from_secs(60)
-        ),
-        25
-    );
-    assert_eq!(q.steps(), 25);
-    // A zero budget runs nothing; an exhausted budget stops before the count.
-    assert_eq!(
-        q.run(&model, &window, &mut rng, 25, std::time::Duration::ZERO),
-        0
-    );
-    let n = q.run(
-        &model,
-        &window,
-        &mut rng,
-        u64::MAX,
-        std::time::Duration::from_millis(30),
-    );
-    assert!(n > 0 && n < u64::MAX);
+    })
 }
 
 #[test]
-fn reset_returns_to_the_prior() {
-    let model = meta_train(LatentMode::Structured {
-        labels: vec![vec![-1.0], vec![1.0]],
-    });
+fn inference_stops_at_its_step_count_or_its_time_budget_and_resets_to_the_prior() {
+    let model = structured();
     let window = data(40, &[1], 9);
-    let mut q = LatentPosterior::new(&model, 1, InferenceConfig::default());
+    let mut q = OnlinePosterior::new(&model, 1, &InferenceConfig::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    for _ in 0..20 {
-        q.step(&model, &window, &mut rng);
-    }
-    assert!(q.q.mean[0] != 0.0 && q.steps() == 20);
+    let long = std::time::Duration::from_secs(60);
+    assert_eq!(q.fit(&model, &window, 0, &mut rng, 25, long), 25);
+    // A zero budget runs nothing; an exhausted budget stops before the count.
+    let zero = std::time::Duration::ZERO;
+    assert_eq!(q.fit(&model, &window, 0, &mut rng, 25, zero), 0);
+    let short = std::time::Duration::from_millis(30);
+    let n = q.fit(&model, &window, 0, &mut rng, u64::MAX, short);
+    assert!(n > 0 && n < u64::MAX);
+    assert!(q.posterior().mean[0] != 0.0);
     q.reset();
-    assert_eq!((q.q.mean[0], q.q.log_sigma[0], q.steps()), (0.0, 0.0, 0));
+    assert_eq!(q.posterior(), &mbrl::model::latent::Gaussian::prior(1));
+}
+
+/// The variational posterior after `steps` steps, mean and σ.
+fn variational(model: &ProbabilisticEnsemble, window: &Transitions, steps: usize) -> (f32, f32) {
+    let mut q = VariationalPosterior::new(model, 1, &InferenceConfig::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    // The last quarter of the steps averaged: Adam's steady jitter around the optimum.
+    let (mut mean, mut sigma) = (0.0, 0.0);
+    let tail = steps / 4;
+    for i in 0..steps {
+        q.step(model, window, 0, &mut rng);
+        if i >= steps - tail {
+            mean += q.q.mean[0] / tail as f32;
+            sigma += q.q.sigma(0) / tail as f32;
+        }
+    }
+    (mean, sigma)
+}
+
+#[test]
+fn the_grid_and_the_variational_posterior_agree_and_sharpen_with_the_window() {
+    let model = structured();
+    let mut sigmas = Vec::new();
+    for rows in [10, 40] {
+        let window = data(rows, &[1], 21);
+        // Spacing 0.005: the grid's resolution well below the posterior's σ.
+        let mut grid = GridPosterior::new(&model, 1, 1201, 3.0, 0.1, f32::INFINITY);
+        assert_eq!(grid.update(&model, &window, 0), rows as u64);
+        let (gm, gs) = (grid.q.mean[0], grid.q.sigma(0));
+        let (vm, vs) = variational(&model, &window, 800);
+        assert!(
+            (gm - vm).abs() < 0.1,
+            "{rows} rows: grid mean {gm}, variational {vm}"
+        );
+        assert!(
+            (vs / gs - 1.0).abs() < 0.3,
+            "{rows} rows: grid σ {gs}, variational {vs}"
+        );
+        assert!((gm - 1.0).abs() < 0.35, "{rows} rows: grid mean {gm}");
+        sigmas.push(gs);
+    }
+    // One KL against all the window's evidence: 4× the rows, about half the σ.
+    let ratio = sigmas[1] / sigmas[0];
+    assert!((0.35..0.75).contains(&ratio), "σ {sigmas:?}");
+}
+
+#[test]
+fn the_grid_follows_a_sliding_window_as_if_evaluated_afresh() {
+    let model = structured();
+    let all = data(60, &[0], 31);
+    let slice = |from: usize, to: usize| Transitions {
+        inputs: all.inputs[from * 2..to * 2].to_vec(),
+        targets: all.targets[from..to].to_vec(),
+        input_dim: 2,
+        target_dim: 1,
+        tasks: Vec::new(),
+        episodes: Vec::new(),
+    };
+    let mut rolling = GridPosterior::new(&model, 1, 61, 3.0, 0.1, f32::INFINITY);
+    for end in 1..=60usize {
+        let start = end.saturating_sub(25);
+        let n = rolling.update(&model, &slice(start, end), start as u64);
+        assert_eq!(n, 1, "one new row per tick");
+    }
+    let mut fresh = GridPosterior::new(&model, 1, 61, 3.0, 0.1, f32::INFINITY);
+    assert_eq!(fresh.update(&model, &slice(35, 60), 35), 25);
+    assert_eq!(rolling.q, fresh.q);
+    assert!(rolling.q.mean[0] < -0.5, "{:?}", rolling.q);
+    // A window that does not continue the cache (a task change without reset) is redone.
+    assert_eq!(rolling.update(&model, &slice(0, 10), 100), 10);
 }

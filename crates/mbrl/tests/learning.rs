@@ -36,6 +36,7 @@ fn linear_data(rows: usize, seed: u64) -> Transitions {
         input_dim: 3,
         target_dim: 2,
         tasks: Vec::new(),
+        episodes: Vec::new(),
     }
 }
 

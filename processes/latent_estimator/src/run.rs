@@ -6,10 +6,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
-use mbrl::model::history::{normalise_obs, transitions, HistoryLayout, Tick};
-use mbrl::model::latent::{InferenceConfig, LatentPosterior};
+use mbrl::model::history::normalise_obs;
 use mbrl::model::model_file::ModelFile;
+use mbrl::model::online_posterior::{InferenceConfig, InferenceMethod, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use mbrl::model::task_window::TaskWindow;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
@@ -30,21 +31,39 @@ use shared_types::{
 pub struct EstimatorConfig {
     /// Model file, relative to the mission file.
     pub model: PathBuf,
-    /// Transitions kept (the last N since the task change).
+    /// Transitions kept: every one since the task change, up to this many (oldest dropped).
     #[serde(default = "default_window")]
     pub window: usize,
-    /// Inference steps per tick in lockstep.
+    /// `variational` (the method: Adam on the Gaussian's μ, log σ) or `grid` (the exact
+    /// posterior on a grid of z; 1-D and 2-D z).
+    #[serde(default = "default_method")]
+    pub method: InferenceMethod,
+    /// Variational: inference steps per tick in lockstep (about what real time fits in
+    /// `budget_ms` on the reference machine).
     #[serde(default = "default_steps")]
     pub steps_per_tick: u64,
-    /// Minibatch of one step (released: 16).
+    /// Variational: minibatch of one step (released: 16).
     #[serde(default = "default_batch")]
     pub batch: usize,
-    /// Adam step size of the posterior.
+    /// Variational: Adam step size of the posterior.
     #[serde(default = "default_lr")]
     pub lr: f32,
+    /// Variational: Adam's second-moment decay (see `InferenceConfig::adam_beta2`).
+    #[serde(default = "default_adam_beta2")]
+    pub adam_beta2: f32,
     /// KL weight, as in training.
     #[serde(default = "default_beta")]
     pub beta: f32,
+    /// The likelihood's Huber threshold in predicted standard deviations (robust to tracker
+    /// outliers); `inf`: the method's plain Gaussian.
+    #[serde(default = "default_huber_k")]
+    pub huber_k: f32,
+    /// Grid: points per dimension.
+    #[serde(default = "default_grid_points")]
+    pub grid_points: usize,
+    /// Grid: it spans [−grid_range, grid_range] per dimension.
+    #[serde(default = "default_grid_range")]
+    pub grid_range: f32,
     /// Real time: wall-clock time per tick for inference steps (as many as fit).
     #[serde(default = "default_budget_ms")]
     pub budget_ms: u64,
@@ -56,19 +75,34 @@ pub struct EstimatorConfig {
 }
 
 fn default_window() -> usize {
-    40
+    400
+}
+fn default_method() -> InferenceMethod {
+    InferenceConfig::default().method
 }
 fn default_steps() -> u64 {
     25
 }
 fn default_batch() -> usize {
-    16
+    InferenceConfig::default().batch
 }
 fn default_lr() -> f32 {
-    0.05
+    InferenceConfig::default().lr
+}
+fn default_adam_beta2() -> f32 {
+    InferenceConfig::default().adam_beta2
 }
 fn default_beta() -> f32 {
-    0.1
+    InferenceConfig::default().beta
+}
+fn default_huber_k() -> f32 {
+    InferenceConfig::default().huber_k
+}
+fn default_grid_points() -> usize {
+    InferenceConfig::default().grid_points
+}
+fn default_grid_range() -> f32 {
+    InferenceConfig::default().grid_range
 }
 fn default_budget_ms() -> u64 {
     60
@@ -82,13 +116,33 @@ impl EstimatorConfig {
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
         let mut cfg: EstimatorConfig = mission.section("latent_estimator")?;
         cfg.model = mission.resolve(&cfg.model);
-        if cfg.window < 2 || cfg.batch == 0 || !(cfg.lr > 0.0 && cfg.lr.is_finite()) {
-            bail!(mission.invalid(
-                "latent_estimator",
-                "window ≥ 2, batch ≥ 1 and lr > 0 are required"
-            ));
+        if cfg.window < 2 {
+            bail!(mission.invalid("latent_estimator", "window ≥ 2 is required"));
+        }
+        // The latent's dimensions are checked against the model when it is loaded.
+        let dims = if cfg.method == InferenceMethod::Grid {
+            1
+        } else {
+            0
+        };
+        if let Err(e) = cfg.inference().validate(dims) {
+            bail!(mission.invalid("latent_estimator", e.to_string()));
         }
         Ok(cfg)
+    }
+
+    /// The inference settings.
+    pub fn inference(&self) -> InferenceConfig {
+        InferenceConfig {
+            method: self.method,
+            batch: self.batch,
+            lr: self.lr,
+            adam_beta2: self.adam_beta2,
+            beta: self.beta,
+            huber_k: self.huber_k,
+            grid_points: self.grid_points,
+            grid_range: self.grid_range,
+        }
     }
 }
 
@@ -99,13 +153,9 @@ const REMEMBERED_FRAMES: usize = 64;
 struct Estimator<'a> {
     cfg: &'a EstimatorConfig,
     model: &'a ProbabilisticEnsemble,
-    layout: HistoryLayout,
-    q: LatentPosterior,
+    window: TaskWindow,
+    q: OnlinePosterior,
     rng: ChaCha8Rng,
-    /// (observation, action) per tick, oldest first, consecutive ticks only.
-    ticks: Vec<Tick>,
-    /// The tick of the newest entry of `ticks`.
-    last_step: Option<u64>,
     /// Recent observations by camera frame (normalised; `None`: untracked).
     frames: BTreeMap<u64, Option<[f32; 3]>>,
     epoch: u32,
@@ -120,91 +170,68 @@ impl Estimator<'_> {
     fn on_event(&mut self, e: &TaskEvent) {
         if e.kind().is_some_and(|kind| kind.flushes_adaptation()) {
             self.q.reset();
-            self.ticks.clear();
-            self.last_step = None;
+            self.window.clear();
             self.frames.clear();
             self.epoch = self.epoch.wrapping_add(1);
             self.settle_until = e.header.step + self.cfg.settle_ticks;
         }
     }
 
-    fn on_observation(&mut self, o: &PayloadObservation) {
+    /// Remembers the observation for the command that will name it; returns it normalised
+    /// (`None`: untracked).
+    fn on_observation(&mut self, o: &PayloadObservation) -> Option<[f32; 3]> {
         let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held));
-        self.frames.insert(
-            o.frame_seq,
-            tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
-        );
+        let obs = tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px));
+        self.frames.insert(o.frame_seq, obs);
         while self.frames.len() > REMEMBERED_FRAMES {
             self.frames.pop_first();
         }
+        obs
     }
 
-    /// Command k answers the observation it names: together they are tick k.
+    /// Command k answers the observation it names: together they are tick k (the window
+    /// ignores old and repeated ticks and restarts its history after skipped ones).
     fn on_command(&mut self, c: &VelocityCommand) {
-        if self.last_step.is_some_and(|s| c.header.step <= s) || c.header.step < self.settle_until {
-            return; // a duplicate, an old tick, or the settling after a task change
-        }
-        if self.last_step.is_some_and(|s| c.header.step != s + 1) {
-            // Skipped ticks (a planner restart, an overrun): the spacing is broken, and
-            // with it the history. Start over from here.
-            self.ticks.clear();
+        if c.header.step < self.settle_until {
+            return; // the settling after a task change
         }
         let obs = self.frames.get(&c.obs_frame_seq).copied().flatten();
-        self.ticks.push(Tick {
-            obs,
-            action: [c.vx, c.vy, c.vz],
-        });
-        self.last_step = Some(c.header.step);
-        let keep = self.cfg.window + self.layout.obs_history.max(self.layout.action_history) + 1;
-        if self.ticks.len() > keep {
-            self.ticks.drain(..self.ticks.len() - keep);
-        }
+        self.window.observe(c.header.step, obs);
+        self.window.act(c.header.step, [c.vx, c.vy, c.vz]);
     }
 
-    /// Fits the posterior to the window (closed by `now`, the observation after the last
-    /// command, when known) and returns the estimate for tick `step`. Nothing is fitted
-    /// while the payload is untracked: a blind tick adds no evidence, so z holds.
+    /// Fits the posterior to the window and returns the estimate for tick `step`. Nothing
+    /// is fitted while the payload is untracked: a blind tick adds no evidence, so z holds.
     fn estimate(
         &mut self,
         step: u64,
         stamp_ns: u64,
-        now: Option<Option<[f32; 3]>>,
         max_steps: u64,
         budget: Duration,
     ) -> LatentEstimate {
-        let mut with_now = self.ticks.clone();
-        if let Some(o) = now {
-            with_now.push(Tick {
-                obs: o,
-                action: [0.0; 3],
-            });
-        }
-        let seen = with_now.last().is_some_and(|t| t.obs.is_some());
-        let mut window = transitions(self.layout, &[(with_now, 0)]);
-        // Ticks before the window are kept only as history: drop their rows, whose own
-        // history would be padded (the episode-start fill) rather than what was flown.
-        let excess = window.rows().saturating_sub(self.cfg.window);
-        if excess > 0 {
-            window.inputs.drain(..excess * window.input_dim);
-            window.targets.drain(..excess * window.target_dim);
-            window.tasks.drain(..excess);
-        }
-        let steps = if seen && window.rows() > 0 {
-            self.q
-                .run(self.model, &window, &mut self.rng, max_steps, budget)
+        let steps = if self.window.tracking() {
+            self.q.fit(
+                self.model,
+                self.window.rows(),
+                self.window.first_id(),
+                &mut self.rng,
+                max_steps,
+                budget,
+            )
         } else {
             0
         };
+        let q = self.q.posterior();
         let mut est = LatentEstimate {
-            window_len: window.rows() as u32,
+            window_len: self.window.len() as u32,
             inference_steps: steps as u32,
             task_epoch: self.epoch,
-            dims: self.q.q.dims() as u8,
+            dims: q.dims() as u8,
             ..Default::default()
         };
-        for i in 0..self.q.q.dims().min(4) {
-            est.mean[i] = self.q.q.mean[i];
-            est.sigma[i] = self.q.q.sigma(i);
+        for i in 0..q.dims().min(4) {
+            est.mean[i] = q.mean[i];
+            est.sigma[i] = q.sigma(i);
         }
         est.header.step = step;
         est.header.stamp_ns = stamp_ns;
@@ -250,19 +277,14 @@ pub fn run(cfg: &EstimatorConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCo
     let mut stats = LoopStats::default();
     health.report(&mut stats, ProcessState::Running, 0)?;
 
-    let inference = InferenceConfig {
-        batch: cfg.batch,
-        lr: cfg.lr,
-        beta: cfg.beta,
-    };
+    let q = OnlinePosterior::new(&model, model.latent_dims, &cfg.inference())
+        .with_context(|| format!("[latent_estimator] for the model {}", cfg.model.display()))?;
     let mut est = Estimator {
         cfg,
         model: &model,
-        layout: file.history,
-        q: LatentPosterior::new(&model, model.latent_dims, inference),
+        window: TaskWindow::new(file.history, cfg.window),
+        q,
         rng: ChaCha8Rng::seed_from_u64(seed ^ 0x4c41_5445_4e54),
-        ticks: Vec::new(),
-        last_step: None,
         frames: BTreeMap::new(),
         epoch: 0,
         settle_until: 0,
@@ -320,12 +342,14 @@ fn lockstep(
         inputs.events.drain(|e| est.on_event(&e))?;
         // Command k−1 arrived before observation k (sim_world waits for it).
         inputs.commands.drain(|c| est.on_command(&c))?;
-        est.on_observation(&obs);
-        let now = est.frames.get(&obs.frame_seq).copied();
+        // Observation k closes tick k−1 at once (its command is in).
+        let now = est.on_observation(&obs);
+        if k >= est.settle_until {
+            est.window.observe(k, now);
+        }
         let e = est.estimate(
             k,
             obs.header.stamp_ns,
-            now,
             est.cfg.steps_per_tick,
             Duration::MAX,
         );
@@ -384,7 +408,7 @@ fn realtime(
                 })?;
                 let Some(c) = newest else { return Ok(()) };
                 k = c.header.step;
-                let e = est.estimate(k, c.header.stamp_ns, None, u64::MAX, budget);
+                let e = est.estimate(k, c.header.stamp_ns, u64::MAX, budget);
                 publisher.send(e)?;
                 stats.dropped_messages =
                     inputs.observations.stats().lost + inputs.commands.stats().lost + est.refused;

@@ -80,6 +80,10 @@ struct Cli {
     /// KL weight of the ELBO.
     #[arg(long, default_value_t = 0.1)]
     beta: f32,
+    /// History dropout: the share of training rows whose history is blanked (set to its
+    /// mean), so the model must also predict from z alone.
+    #[arg(long, default_value_t = 0.0)]
+    history_dropout: f32,
     /// Seed of initialisation, split, bootstrap and latent samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -159,6 +163,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         elites: cli.members.min(5),
         seed: cli.seed,
         latent,
+        history_dropout: cli.history_dropout,
+        history_columns: layout.history_columns(),
         ..Default::default()
     };
     println!(
@@ -208,9 +214,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     for (name, mse) in ["u", "v", "area"].iter().zip(&report.holdout_mse_per_dim) {
         println!("hold-out MSE {name:>4} {mse:.3e}");
     }
+    let mut latents = Vec::new();
     for (s, q) in sets.iter().zip(&model.latents) {
-        let sig: Vec<f32> = (0..q.dims()).map(|i| q.sigma(i)).collect();
-        println!("latent {}: mean {:?} sigma {:?}", s.name, q.mean, sig);
+        let sigma: Vec<f32> = (0..q.dims()).map(|i| q.sigma(i)).collect();
+        println!("latent {}: mean {:?} sigma {sigma:?}", s.name, q.mean);
+        latents.push(serde_json::json!({"task": s.name, "mean": q.mean, "sigma": sigma}));
     }
     let hash = sets.iter().fold(0u64, |h, s| h.rotate_left(5) ^ s.hash);
     let file = ModelFile {
@@ -249,6 +257,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 "beta": cli.beta,
                 "seed": cli.seed,
                 "patience": cli.patience,
+                "history_dropout": cli.history_dropout,
+                "latents": latents,
             }),
             dataset_hash: format!("{hash:016x}"),
         },

@@ -106,3 +106,37 @@ pub fn gaussian_nll(
     }
     loss as f32 + penalty
 }
+
+/// The negative log-likelihood of one target value, `ρ(r) + lv / 2` with the standardised
+/// residual r = (y − μ) e^{−lv/2} (the constant ½ ln 2π left out), and its derivatives with
+/// respect to μ and the raw log-variance output: the per-value term of a likelihood summed
+/// over rows, as online latent inference weighs it (training uses the mean, [`gaussian_nll`]).
+/// ρ is Huber's: r²/2 (the Gaussian) within `huber_k` standard deviations, linear beyond, so
+/// that one wild value (a tracker outlier) cannot outweigh the evidence of many rows;
+/// `f32::INFINITY` is the plain Gaussian.
+#[inline]
+pub fn value_nll(
+    bounds: &LogVarBounds,
+    d: usize,
+    mu: f32,
+    raw: f32,
+    y: f32,
+    huber_k: f32,
+) -> (f32, f32, f32) {
+    let (lv, dlv_raw, _, _) = bounds.bound(d, raw);
+    let inv_sigma = (-0.5 * lv).exp();
+    let r = (y - mu) * inv_sigma;
+    let (rho, psi) = if r.abs() <= huber_k {
+        (0.5 * r * r, r)
+    } else {
+        (
+            huber_k * r.abs() - 0.5 * huber_k * huber_k,
+            huber_k.copysign(r),
+        )
+    };
+    (
+        rho + 0.5 * lv,
+        -psi * inv_sigma,
+        0.5 * (1.0 - psi * r) * dlv_raw,
+    )
+}

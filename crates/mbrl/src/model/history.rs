@@ -39,6 +39,12 @@ impl HistoryLayout {
         action_history: 0,
     };
 
+    /// The feature columns of the past observations and actions (between the current
+    /// observation and the current action).
+    pub fn history_columns(&self) -> std::ops::Range<usize> {
+        OBS_DIM..OBS_DIM * (1 + self.obs_history) + ACTION_DIM * self.action_history
+    }
+
     /// Input width without z: o + H_o·o + H_a·a + a (67 − 1 for the released layout).
     pub fn feature_dim(&self) -> usize {
         OBS_DIM * (1 + self.obs_history) + ACTION_DIM * (1 + self.action_history)
@@ -125,43 +131,109 @@ pub struct Tick {
     pub action: [f32; ACTION_DIM],
 }
 
-/// Builds training rows from episodes: for every tick t whose observation and the next one
-/// are tracked, input = features of the history at t and action a_t, target = o_{t+1} − o_t.
-/// An untracked observation is held at the last tracked one inside the history (as the
-/// tracker holds a lost blob), but never used as a target. `task` labels every row.
+/// Builds the model's rows tick by tick, the same way in training and at run time: each
+/// tick [`RowBuilder::observe`] then [`RowBuilder::act`]. Tick t gives a row when its
+/// observation and the next one are tracked: input = features of the history at t and
+/// action a_t, target = o_{t+1} − o_t. An untracked observation is held at the last tracked
+/// one inside the history (as the tracker holds a lost blob), but never used as a target.
+/// An episode starts at its first tracked observation.
+#[derive(Debug, Clone)]
+pub struct RowBuilder {
+    layout: HistoryLayout,
+    window: Option<HistoryWindow>,
+    /// Whether the current observation was tracked (the window holds it otherwise).
+    tracked: bool,
+    /// The action taken at the current tick.
+    action: Option<[f32; ACTION_DIM]>,
+    row: Vec<f32>,
+}
+
+impl RowBuilder {
+    /// A builder at the start of an episode.
+    pub fn new(layout: HistoryLayout) -> Self {
+        Self {
+            layout,
+            window: None,
+            tracked: false,
+            action: None,
+            row: vec![0.0; layout.feature_dim()],
+        }
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> HistoryLayout {
+        self.layout
+    }
+
+    /// Whether the newest observation was tracked.
+    pub fn tracked(&self) -> bool {
+        self.tracked
+    }
+
+    /// A new episode: the history is filled again from the next tracked observation.
+    pub fn restart(&mut self) {
+        self.window = None;
+        self.tracked = false;
+        self.action = None;
+    }
+
+    /// The observation of a new tick; returns the row the previous tick completes, as
+    /// (features, target), if it gives one.
+    pub fn observe(&mut self, obs: Option<[f32; OBS_DIM]>) -> Option<(&[f32], [f32; OBS_DIM])> {
+        let Some(window) = self.window.as_mut() else {
+            // The episode starts at its first tracked observation.
+            self.window = obs.map(|first| HistoryWindow::new(self.layout, first));
+            self.tracked = obs.is_some();
+            return None;
+        };
+        let Some(action) = self.action.take() else {
+            // No action since the last observation: the spacing is broken, start over.
+            self.restart();
+            return self.observe(obs);
+        };
+        let prev = window.current();
+        let row = match (self.tracked, obs) {
+            (true, Some(o)) => {
+                window.features(action, &mut self.row);
+                Some(std::array::from_fn(|j| o[j] - prev[j]))
+            }
+            _ => None,
+        };
+        window.push(action, obs.unwrap_or(prev));
+        self.tracked = obs.is_some();
+        row.map(|target| (&self.row[..], target))
+    }
+
+    /// The action taken after this tick's observation.
+    pub fn act(&mut self, action: [f32; ACTION_DIM]) {
+        if self.window.is_some() {
+            self.action = Some(action);
+        }
+    }
+}
+
+/// Builds training rows from episodes with a [`RowBuilder`]; `task` labels every row, and
+/// each row names its episode (its index in `episodes`).
 pub fn transitions(layout: HistoryLayout, episodes: &[(Vec<Tick>, u32)]) -> Transitions {
-    let f = layout.feature_dim();
     let mut out = Transitions {
         inputs: Vec::new(),
         targets: Vec::new(),
-        input_dim: f,
+        input_dim: layout.feature_dim(),
         target_dim: OBS_DIM,
         tasks: Vec::new(),
+        episodes: Vec::new(),
     };
-    let mut row = vec![0.0; f];
-    for (ticks, task) in episodes {
-        let Some(first) = ticks.iter().find_map(|t| t.obs) else {
-            continue;
-        };
-        let mut window = HistoryWindow::new(layout, first);
-        let mut started = false;
-        for pair in ticks.windows(2) {
-            let (now, next) = (pair[0], pair[1]);
-            if !started {
-                // The episode starts at its first tracked observation.
-                if now.obs.is_none() {
-                    continue;
-                }
-                started = true;
-            }
-            if let (Some(o), Some(o_next)) = (now.obs, next.obs) {
-                window.features(now.action, &mut row);
-                out.inputs.extend_from_slice(&row);
-                out.targets.extend((0..OBS_DIM).map(|j| o_next[j] - o[j]));
+    let mut rows = RowBuilder::new(layout);
+    for (e, (ticks, task)) in episodes.iter().enumerate() {
+        rows.restart();
+        for tick in ticks {
+            if let Some((features, target)) = rows.observe(tick.obs) {
+                out.inputs.extend_from_slice(features);
+                out.targets.extend_from_slice(&target);
                 out.tasks.push(*task);
+                out.episodes.push(e as u32);
             }
-            let held = next.obs.unwrap_or(window.current());
-            window.push(now.action, held);
+            rows.act(tick.action);
         }
     }
     out
@@ -174,6 +246,7 @@ mod tests {
     #[test]
     fn the_released_layout_has_66_features_and_history_is_newest_first() {
         assert_eq!(HistoryLayout::RELEASED.feature_dim(), 66);
+        assert_eq!(HistoryLayout::RELEASED.history_columns(), 3..63);
         let layout = HistoryLayout {
             obs_history: 2,
             action_history: 2,

@@ -3,9 +3,13 @@
 pub mod ensemble_mlp;
 pub mod fast_exp;
 pub mod gaussian_nll;
+pub mod grid_posterior;
 pub mod history;
 pub mod latent;
 pub mod model_file;
 pub mod normalizer;
+pub mod online_posterior;
 pub mod probabilistic_ensemble;
+pub mod task_window;
 pub mod trainer;
+pub mod variational_posterior;

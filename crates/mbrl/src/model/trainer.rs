@@ -27,6 +27,10 @@ pub struct Transitions {
     pub target_dim: usize,
     /// Task index of each row (meta-training with latent variables); empty otherwise.
     pub tasks: Vec<u32>,
+    /// Episode (flight) index of each row: the hold-out split keeps episodes whole, so
+    /// early stopping measures how the model does on flights it has not seen, not on other
+    /// ticks of the same flights. Empty: rows are held out one by one.
+    pub episodes: Vec<u32>,
 }
 
 impl Transitions {
@@ -57,6 +61,12 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Latent meta-training (the ELBO); `None` trains a model without latent.
     pub latent: Option<LatentTraining>,
+    /// History dropout: with this probability a training row's history columns are set to
+    /// their mean (0 after z-scoring), so that the model must also predict without them —
+    /// from z, when it has one. 0: off.
+    pub history_dropout: f32,
+    /// The input columns that hold the history (`HistoryLayout::history_columns`).
+    pub history_columns: std::ops::Range<usize>,
 }
 
 impl Default for TrainConfig {
@@ -71,6 +81,8 @@ impl Default for TrainConfig {
             elites: 5,
             seed: 1,
             latent: None,
+            history_dropout: 0.0,
+            history_columns: 0..0,
         }
     }
 }
@@ -112,6 +124,9 @@ pub enum TrainError {
         /// The column.
         column: usize,
     },
+    /// A setting that cannot apply to this data.
+    #[error("training settings: {0}")]
+    Config(String),
     /// The loss became NaN or infinite (a learning rate too high).
     #[error("the loss is not finite at epoch {epoch}")]
     Diverged {
@@ -190,6 +205,37 @@ fn evaluate(
     (nll, se)
 }
 
+/// The rows in hold-out-first order and the hold-out size: whole episodes, drawn at random
+/// until they hold at least `n_hold` rows, when `data` names its episodes; single rows
+/// otherwise.
+fn holdout_order(data: &Transitions, n_hold: usize, rng: &mut ChaCha8Rng) -> (Vec<usize>, usize) {
+    let n = data.rows();
+    if data.episodes.len() != n {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(rng);
+        return (order, n_hold);
+    }
+    let mut ids: Vec<u32> = data.episodes.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.shuffle(rng);
+    let mut held = std::collections::HashSet::new();
+    let mut count = 0;
+    let size = |e: u32| data.episodes.iter().filter(|&&x| x == e).count();
+    for &e in &ids {
+        if count >= n_hold || held.len() + 1 >= ids.len() {
+            break;
+        }
+        held.insert(e);
+        count += size(e);
+    }
+    let (mut hold, mut rest): (Vec<usize>, Vec<usize>) =
+        (0..n).partition(|&i| held.contains(&data.episodes[i]));
+    let n_hold = hold.len();
+    hold.append(&mut rest);
+    (hold, n_hold)
+}
+
 /// Trains `model` on `data`; the input normaliser is fitted to the training rows. With
 /// `cfg.latent`, meta-trains the ELBO: every row's z (the model's last inputs) is sampled
 /// from its task's posterior by reparameterisation, the network and the posteriors are
@@ -228,6 +274,14 @@ pub fn train(
             });
         }
     }
+    if !(0.0..1.0).contains(&cfg.history_dropout)
+        || (cfg.history_dropout > 0.0 && cfg.history_columns.end > f)
+    {
+        return Err(TrainError::Config(format!(
+            "history dropout {} over columns {:?} of {f} features (needs 0 ≤ p < 1, columns within)",
+            cfg.history_dropout, cfg.history_columns
+        )));
+    }
     let n = data.rows();
     let mut posteriors: Vec<Gaussian> = Vec::new();
     if let Some(latent) = &cfg.latent {
@@ -248,6 +302,9 @@ pub fn train(
     }
     let b = cfg.batch_size.max(1);
     let n_hold = ((n as f32 * cfg.holdout_fraction).round() as usize).max(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let (order, n_hold) = holdout_order(data, n_hold, &mut rng);
+    let n_hold = n_hold.max(1).min(n.saturating_sub(1));
     if n < b + n_hold {
         return Err(TrainError::TooFewRows {
             rows: n,
@@ -255,9 +312,6 @@ pub fn train(
             batch: b,
         });
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut rng);
     let (hold_idx, train_idx) = order.split_at(n_hold);
     let task_of = |i: usize| data.tasks.get(i).map_or(0, |&t| t as usize);
 
@@ -342,6 +396,12 @@ pub fn train(
     let mut adam = Adam::new(cfg.lr, &sizes);
     let mut adam_z = Adam::new(cfg.lr, &vec![dz; 2 * posteriors.len()]);
     let mut share = vec![0.0f32; posteriors.len()];
+    let mut task_rows = vec![0usize; posteriors.len()];
+    for &i in train_idx {
+        if let Some(n) = task_rows.get_mut(task_of(i)) {
+            *n += 1;
+        }
+    }
 
     let (_, se0) = evaluate(model, &holdout, &mut ws_eval);
     let score =
@@ -368,6 +428,9 @@ pub fn train(
                     let k = member * b + r;
                     let row = &mut batch_in[k * din..(k + 1) * din];
                     feature_norm.apply(&data.inputs[i * f..(i + 1) * f], &mut row[..f]);
+                    if cfg.history_dropout > 0.0 && rng.random::<f32>() < cfg.history_dropout {
+                        row[cfg.history_columns.clone()].fill(0.0);
+                    }
                     let t = task_of(i);
                     batch_task[k] = t;
                     if let Some(q) = posteriors.get(t) {
@@ -421,10 +484,13 @@ pub fn train(
                         g.log_sigma[j] += dzj * batch_eps[k * dz + j] * q.sigma(j);
                     }
                 }
-                // −ELBO per step: Σ members' mean NLL + β Σ_k (task k's share of the batch) KL_k.
+                // The ELBO Σ_k [Σ_{rows of k} NLL + β KL_k], per row: each row of task k
+                // carries β KL_k / N_k. In the units of the loss (Σ members' mean over rows
+                // and dimensions of 2 NLL per dimension) that is 2 β KL_k / (d N_k) per row,
+                // times task k's share of the batch.
                 for (t, q) in posteriors.iter().enumerate() {
                     if share[t] > 0.0 {
-                        let w = latent.beta * share[t];
+                        let w = 2.0 * latent.beta * share[t] / (d as f32 * task_rows[t] as f32);
                         let g = &mut d_post[t];
                         loss += w * q.kl_to_prior(&mut g.mean, &mut g.log_sigma, w);
                     }

@@ -30,6 +30,12 @@ impl Adam {
         }
     }
 
+    /// The same with another second-moment decay.
+    pub fn with_beta2(mut self, beta2: f32) -> Self {
+        self.beta2 = beta2;
+        self
+    }
+
     /// Steps taken.
     pub fn steps(&self) -> i32 {
         self.steps

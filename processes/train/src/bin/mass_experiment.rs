@@ -14,9 +14,11 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Parser;
 use mbrl::model::ensemble_mlp::Activation;
-use mbrl::model::latent::{InferenceConfig, LatentMode, LatentPosterior, LatentTraining};
+use mbrl::model::latent::{LatentMode, LatentTraining};
+use mbrl::model::online_posterior::InferenceConfig;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::{train, TrainConfig, Transitions};
+use mbrl::model::variational_posterior::VariationalPosterior;
 use plot::{Figure, Style, PALETTE};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -121,6 +123,7 @@ fn empty() -> Transitions {
         input_dim: STATE + 3,
         target_dim: STATE,
         tasks: Vec::new(),
+        episodes: Vec::new(),
     }
 }
 
@@ -132,17 +135,19 @@ fn infer(
     steps: u64,
     seed: u64,
 ) -> (Vec<f32>, f64) {
-    let cfg = InferenceConfig {
-        batch,
-        lr: 0.05,
-        beta: 0.1,
-    };
-    let mut q = LatentPosterior::new(model, 1, cfg);
+    let mut q = VariationalPosterior::new(
+        model,
+        1,
+        &InferenceConfig {
+            batch,
+            ..Default::default()
+        },
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut means = Vec::with_capacity(steps as usize);
     let start = Instant::now();
     for _ in 0..steps {
-        q.step(model, window, &mut rng);
+        q.step(model, window, 0, &mut rng);
         means.push(q.q.mean[0]);
     }
     (means, start.elapsed().as_secs_f64() / steps as f64)

@@ -1,0 +1,192 @@
+//! [`OnlinePosterior`]: the current task's posterior over z, inferred online with the
+//! network frozen, by the method's variational inference or by the exact grid
+//! ([`InferenceMethod`]); both fit the same β-ELBO of the [`TaskWindow`]'s rows.
+
+use std::time::{Duration, Instant};
+
+use rand_chacha::ChaCha8Rng;
+
+use crate::model::grid_posterior::{GridPosterior, MAX_GRID_DIMS};
+use crate::model::latent::Gaussian;
+use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
+#[cfg(doc)]
+use crate::model::task_window::TaskWindow;
+use crate::model::trainer::Transitions;
+use crate::model::variational_posterior::VariationalPosterior;
+
+/// How the posterior is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InferenceMethod {
+    /// Adam on (μ, log σ) of a Gaussian (the method; DESIGN.md §1).
+    Variational,
+    /// The exact optimum on a grid of z (1-D and 2-D z).
+    Grid,
+}
+
+/// Settings of online inference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InferenceConfig {
+    /// Variational or grid.
+    pub method: InferenceMethod,
+    /// Variational: rows per step (released: 16).
+    pub batch: usize,
+    /// Variational: Adam step size.
+    pub lr: f32,
+    /// Variational: Adam's second-moment decay. 0.9, not Adam's usual 0.999: the ELBO's
+    /// gradient shrinks by orders of magnitude as q tightens, and a 1000-step memory of the
+    /// first, large gradients keeps the steps tiny long after (measured: σ reaches the
+    /// grid's in ~300 steps at 0.9, not in 2000 at 0.999; `tests/latent.rs`).
+    pub adam_beta2: f32,
+    /// KL weight β, as in meta-training (released: 0.1).
+    pub beta: f32,
+    /// The likelihood's Huber threshold in predicted standard deviations
+    /// (`gaussian_nll::value_nll`); infinite: the plain Gaussian of the method.
+    pub huber_k: f32,
+    /// Grid: points per dimension.
+    pub grid_points: usize,
+    /// Grid: it spans [−range, range] in each dimension (the prior's ±3 σ by default).
+    pub grid_range: f32,
+}
+
+impl Default for InferenceConfig {
+    fn default() -> Self {
+        Self {
+            method: InferenceMethod::Variational,
+            batch: 16,
+            lr: 0.02,
+            adam_beta2: 0.9,
+            beta: 0.1,
+            huber_k: f32::INFINITY,
+            grid_points: 121,
+            grid_range: 3.0,
+        }
+    }
+}
+
+/// A setting that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum InferenceError {
+    /// The grid was asked for a z it cannot cover.
+    #[error("a grid posterior covers 1-D and 2-D z; this model's z has {0} dimensions")]
+    GridDims(usize),
+    /// A value out of its range.
+    #[error("{0}")]
+    Invalid(&'static str),
+}
+
+impl InferenceConfig {
+    /// Checks the values for a `dims`-dimensional z.
+    pub fn validate(&self, dims: usize) -> Result<(), InferenceError> {
+        if self.batch == 0 {
+            return Err(InferenceError::Invalid("batch must be at least 1"));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(InferenceError::Invalid("lr must be positive"));
+        }
+        if !(0.0..1.0).contains(&self.adam_beta2) {
+            return Err(InferenceError::Invalid("adam_beta2 must be in [0, 1)"));
+        }
+        if !(self.beta > 0.0 && self.beta.is_finite()) {
+            return Err(InferenceError::Invalid("beta must be positive"));
+        }
+        if self.huber_k.is_nan() || self.huber_k <= 0.0 {
+            return Err(InferenceError::Invalid(
+                "huber_k must be positive (inf: Gaussian)",
+            ));
+        }
+        if self.method == InferenceMethod::Grid {
+            if !(1..=MAX_GRID_DIMS).contains(&dims) {
+                return Err(InferenceError::GridDims(dims));
+            }
+            if self.grid_points < 3 || !(self.grid_range > 0.0 && self.grid_range.is_finite()) {
+                return Err(InferenceError::Invalid(
+                    "grid_points must be at least 3 and grid_range positive",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The posterior being inferred.
+#[derive(Debug, Clone)]
+pub enum OnlinePosterior {
+    /// Variational inference.
+    Variational(VariationalPosterior),
+    /// The grid.
+    Grid(GridPosterior),
+}
+
+impl OnlinePosterior {
+    /// A posterior at the prior for `model`, whose last `dims` inputs are z.
+    pub fn new(
+        model: &ProbabilisticEnsemble,
+        dims: usize,
+        cfg: &InferenceConfig,
+    ) -> Result<Self, InferenceError> {
+        cfg.validate(dims)?;
+        Ok(match cfg.method {
+            InferenceMethod::Variational => {
+                Self::Variational(VariationalPosterior::new(model, dims, cfg))
+            }
+            InferenceMethod::Grid => Self::Grid(GridPosterior::new(
+                model,
+                dims,
+                cfg.grid_points,
+                cfg.grid_range,
+                cfg.beta,
+                cfg.huber_k,
+            )),
+        })
+    }
+
+    /// The posterior now.
+    pub fn posterior(&self) -> &Gaussian {
+        match self {
+            Self::Variational(v) => &v.q,
+            Self::Grid(g) => &g.q,
+        }
+    }
+
+    /// Back to the prior (a task change).
+    pub fn reset(&mut self) {
+        match self {
+            Self::Variational(v) => v.reset(),
+            Self::Grid(g) => g.reset(),
+        }
+    }
+
+    /// Fits the posterior to `window` (a [`TaskWindow`]'s rows; `first_id` names its oldest,
+    /// so the posterior notices the window move on). Variational: steps until `max_steps` are done or
+    /// `budget` is spent (checked between steps, so one step may overrun it) — the
+    /// real-time estimator runs as many as fit the control period, lockstep a fixed count;
+    /// grid: evaluates the rows that entered the window (budget and count do not apply: a
+    /// tick adds one). Returns the steps, or rows, done.
+    pub fn fit(
+        &mut self,
+        model: &ProbabilisticEnsemble,
+        window: &Transitions,
+        first_id: u64,
+        rng: &mut ChaCha8Rng,
+        max_steps: u64,
+        budget: Duration,
+    ) -> u64 {
+        match self {
+            Self::Variational(v) => {
+                if window.rows() == 0 {
+                    return 0;
+                }
+                let start = Instant::now();
+                let mut n = 0;
+                while n < max_steps && start.elapsed() < budget {
+                    v.step(model, window, first_id, rng);
+                    n += 1;
+                }
+                n
+            }
+            Self::Grid(g) => g.update(model, window, first_id),
+        }
+    }
+}
