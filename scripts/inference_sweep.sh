@@ -11,20 +11,21 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bin="$root/target/release"
 if [ "${1:-}" = "--no-build" ]; then shift; else (cd "$root" && cargo build --release --workspace --bins --quiet); fi
-mkdir -p "$root/results"
+cd "$root" # the report names the model relative to the checkout
+mkdir -p results
 sweep() { # rig config model
-    local rig=$1 config=$2 model=$3 heldout="$root/data/heldout-$1"
+    local rig=$1 config=$2 model=$3 heldout="data/heldout-$1"
     "$root/scripts/ensure_model.sh" "$model" "$config" "$bin" >&2
     if [ ! -f "$heldout/collect-18cm-seed2.mcap" ] || [ ! -f "$heldout/collect-30cm-seed2.mcap" ]; then
         "$bin/sim_world" --config "$config" collect --out-dir "$heldout" --seed 2 --episodes 8 --force --quiet >&2
     fi
     "$bin/inference_sweep" --model "$model" --data "$heldout/collect-18cm-seed2.mcap" \
         --data "$heldout/collect-30cm-seed2.mcap" --episodes 6 --ticks 100 \
-        --lr 0.01,0.02,0.05,0.1 --beta2 0.9,0.999 --out "$root/results/inference_sweep-$rig.md" "${@:4}"
+        --lr 0.01,0.02,0.05,0.1 --beta2 0.9,0.999 --out "results/inference_sweep-$rig.md" "${@:4}"
 }
-sweep ideal "$root/config/ideal.toml" "$root/models/ideal-latent.safetensors" "$@" > /tmp/inference_sweep-ideal.$$ &
+sweep ideal config/ideal.toml models/ideal-latent.safetensors "$@" > /tmp/inference_sweep-ideal.$$ &
 ideal=$!
-sweep realistic "$root/config/default.toml" "$root/models/latent.safetensors" "$@"
+sweep realistic config/default.toml models/latent.safetensors "$@"
 wait "$ideal"
 cat /tmp/inference_sweep-ideal.$$
 rm -f /tmp/inference_sweep-ideal.$$

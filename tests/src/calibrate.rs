@@ -179,7 +179,8 @@ fn err(what: &str, e: impl std::fmt::Display) -> HarnessError {
     HarnessError(format!("{what}: {e}"))
 }
 
-fn run_tool(cmd: &mut Command, what: &str) -> Result<(), HarnessError> {
+/// Runs a tool to its end; its stderr is the error when it fails.
+pub(crate) fn run_tool(cmd: &mut Command, what: &str) -> Result<(), HarnessError> {
     let out = cmd.output().map_err(|e| err(what, e))?;
     if !out.status.success() {
         return Err(HarnessError(format!(

@@ -9,6 +9,7 @@
 pub mod calibrate;
 pub mod faults;
 pub mod flight;
+pub mod latent_information;
 pub mod mission_patch;
 pub mod mutate;
 pub mod process_set;

@@ -147,12 +147,18 @@ pub enum Start {
 pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (clock, bus, shutdown) = (&ctx.clock, &ctx.bus, &ctx.shutdown);
     let period_ns = (clock.period_s * 1e9) as u64;
+    let mut client = TelloClient::open(cfg.client()).context("opening the link")?;
+    if start == Start::TakeOver {
+        // Restarted after a crash: the drone still flies the dead link's last sticks. Centre
+        // them before anything else (the bus, the handshake: a few hundred ms on a slow
+        // machine); the drone is still in SDK mode, and on the ground rc does nothing.
+        client.send_rc(HOVER)?;
+    }
     let commands = bus.subscriber(VELOCITY_COMMAND, 16)?;
     let mut telemetry = bus.publisher(DRONE_TELEMETRY)?;
     let mut health = HealthReporter::new(bus, "tello_link")?;
     let mut stats = LoopStats::default();
     health.report(&mut stats, ProcessState::Starting, 0)?;
-    let mut client = TelloClient::open(cfg.client()).context("opening the link")?;
     println!("state on {}", client.state_addr()?);
     let timeout = Duration::from_secs_f64(cfg.reply_timeout_s);
     let mut events = Vec::new();

@@ -69,6 +69,9 @@ struct Cli {
     /// The likelihood's Huber threshold (predicted σ; inf: Gaussian).
     #[arg(long, default_value_t = f32::INFINITY)]
     huber_k: f32,
+    /// The grid's convergence and the evidence as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
     /// Only the grid posterior (the reference: what the model's likelihood says).
     #[arg(long)]
     grid_only: bool,
@@ -153,8 +156,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         eprintln!("{name}: {}", summary(&runs));
         outcomes.push(Outcome { name, cfg, runs });
     }
+    let evidence = evidence(&file, &sets, cli.huber_k);
     let mut report = report(cli, &file, &sets, &outcomes);
-    report.push_str(&evidence(&file, &sets, cli.huber_k));
+    report.push_str(&evidence_markdown(&evidence));
+    if let Some(path) = &cli.json {
+        let text = json(&outcomes[0].runs, &evidence).to_string();
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
     print!("{report}");
     if let Some(out) = &cli.out {
         std::fs::write(out, &report).with_context(|| format!("writing {}", out.display()))?;
@@ -383,23 +391,27 @@ fn report(cli: &Cli, file: &ModelFile, sets: &[Dataset], outcomes: &[Outcome]) -
     s
 }
 
-/// How much the model's likelihood tells the training tasks apart on each dataset: per row,
-/// the NLL at every training task's posterior mean minus the NLL at the dataset's own label
-/// (positive: the own label explains the row better), mean and standard deviation over the
-/// dataset's rows, and the rows after which the sum is two standard deviations from 0.
-fn evidence(file: &ModelFile, sets: &[Dataset], huber_k: f32) -> String {
+/// How much the model's likelihood tells one dataset's task from another training task's.
+struct Evidence {
+    dataset: String,
+    against: String,
+    /// Per row: NLL at the other task's latent minus NLL at the dataset's own label (nats).
+    mean: f64,
+    sd: f64,
+}
+
+impl Evidence {
+    /// Rows after which the summed evidence is two standard deviations from zero (`None`:
+    /// the evidence points the wrong way).
+    fn rows_to_decide(&self) -> Option<f64> {
+        (self.mean > 0.0).then(|| (2.0 * self.sd / self.mean).powi(2))
+    }
+}
+
+/// The evidence of every dataset against every other training task, over all its rows.
+fn evidence(file: &ModelFile, sets: &[Dataset], huber_k: f32) -> Vec<Evidence> {
     let model = &file.model;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "\n## Evidence per row\n\nPer row of each dataset: NLL at another training task's \
-         latent minus NLL at the dataset's own label, in nats (β = 1; the posterior counts it \
-         ×{:.0}). Rows to decide: (2 sd / mean)², the window at which the summed evidence \
-         is two standard deviations from zero.\n",
-        1.0 / InferenceConfig::default().beta
-    );
-    let _ = writeln!(s, "| dataset | against | mean | sd | rows to decide |");
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let mut out = Vec::new();
     for set in sets {
         let episodes: Vec<_> = set.episodes.iter().map(|e| (e.clone(), 0)).collect();
         let rows = transitions(file.history, &episodes);
@@ -417,17 +429,57 @@ fn evidence(file: &ModelFile, sets: &[Dataset], huber_k: f32) -> String {
             let n = diff.len() as f64;
             let mean = diff.iter().sum::<f64>() / n;
             let sd = (diff.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n).sqrt();
-            let decide = if mean > 0.0 {
-                format!("{:.0}", (2.0 * sd / mean).powi(2))
-            } else {
-                "never (wrong sign)".into()
-            };
-            let _ = writeln!(
-                s,
-                "| {} | {task} | {mean:.4} | {sd:.3} | {decide} |",
-                set.name
-            );
+            out.push(Evidence {
+                dataset: set.name.clone(),
+                against: task.clone(),
+                mean,
+                sd,
+            });
         }
     }
+    out
+}
+
+fn evidence_markdown(rows: &[Evidence]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\n## Evidence per row\n\nPer row of each dataset: NLL at another training task's \
+         latent minus NLL at the dataset's own label, in nats (β = 1; the posterior counts it \
+         ×{:.0}). Rows to decide: (2 sd / mean)², the window at which the summed evidence \
+         is two standard deviations from zero.\n",
+        1.0 / InferenceConfig::default().beta
+    );
+    let _ = writeln!(s, "| dataset | against | mean | sd | rows to decide |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for e in rows {
+        let decide = e
+            .rows_to_decide()
+            .map_or("never (wrong sign)".into(), |r| format!("{r:.0}"));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {:.3} | {decide} |",
+            e.dataset, e.against, e.mean, e.sd
+        );
+    }
     s
+}
+
+/// The grid's convergence and the evidence, for scripts (`--json`).
+fn json(grid: &[Run], evidence: &[Evidence]) -> serde_json::Value {
+    let secs = |t: Option<usize>| t.map(|t| (t + 1) as f64 * TICK_S);
+    serde_json::json!({
+        "grid": grid.iter().map(|r| serde_json::json!({
+            "first_within_s": secs(r.first),
+            "within_for_good_s": secs(r.good),
+            "last_error": r.last_error,
+        })).collect::<Vec<_>>(),
+        "evidence": evidence.iter().map(|e| serde_json::json!({
+            "dataset": e.dataset,
+            "against": e.against,
+            "mean_nats": e.mean,
+            "sd_nats": e.sd,
+            "rows_to_decide": e.rows_to_decide(),
+        })).collect::<Vec<_>>(),
+    })
 }
