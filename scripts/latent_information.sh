@@ -3,7 +3,7 @@
 # ideal rig, the realistic one, and each effect removed from it or alone on the ideal rig,
 # collects data, trains a latent model and measures the exact posterior and the per-row
 # evidence between the strings on unseen flights. Writes results/latent_information.md;
-# ~25 min on 2 cores, a rerun reuses what is done (target/latent_information/).
+# ~18 min on 2 cores, a rerun reuses what is done (target/latent_information/).
 #
 #   scripts/latent_information.sh [--no-build]
 set -euo pipefail

@@ -30,14 +30,49 @@ pub struct Plan {
     pub workers: usize,
 }
 
-/// One rig variant: its name and the patch over the mission.
+/// One rig variant: its name, the patch over the mission, and how its model is trained
+/// and read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variant {
     /// Row name.
     pub name: String,
     /// TOML merged over the mission.
     pub patch: String,
+    /// Training episodes per string (`sim_world collect --episodes`).
+    pub episodes: u32,
+    /// Extra `train` flags.
+    pub train_args: Vec<String>,
+    /// Extra `inference_sweep` flags.
+    pub sweep_args: Vec<String>,
 }
+
+impl Variant {
+    /// The mission's rig with `patch`, trained and read with the defaults.
+    fn rig(name: String, patch: String) -> Self {
+        Self {
+            name,
+            patch,
+            episodes: TRAIN_EPISODES,
+            train_args: Vec::new(),
+            sweep_args: Vec::new(),
+        }
+    }
+
+    /// The realistic rig with other training or inference.
+    fn realistic(name: &str, episodes: u32, train: &[&str], sweep: &[&str]) -> Self {
+        Self {
+            name: name.into(),
+            patch: String::new(),
+            episodes,
+            train_args: train.iter().map(|a| (*a).to_owned()).collect(),
+            sweep_args: sweep.iter().map(|a| (*a).to_owned()).collect(),
+        }
+    }
+}
+
+/// Training episodes per string, as `sim_world collect`'s default (the paper's ~10,000
+/// transitions per string).
+pub const TRAIN_EPISODES: u32 = 67;
 
 /// The effects of [`EFFECTS_OFF`] (its rows after the first), by name.
 pub const EFFECTS: [&str; 7] = [
@@ -53,21 +88,15 @@ pub const EFFECTS: [&str; 7] = [
 /// The variants: ideal, realistic, then per effect "without" and "alone".
 pub fn variants() -> Vec<Variant> {
     let mut out = vec![
-        Variant {
-            name: "ideal (every effect off)".into(),
-            patch: all_effects_off(),
-        },
-        Variant {
-            name: "realistic".into(),
-            patch: String::new(),
-        },
+        Variant::rig("ideal (every effect off)".into(), all_effects_off()),
+        Variant::rig("realistic".into(), String::new()),
     ];
     for (i, ((_, off), what)) in EFFECTS_OFF.iter().skip(1).zip(EFFECTS).enumerate() {
         let i = i + 1;
-        out.push(Variant {
-            name: format!("realistic without {what}"),
-            patch: (*off).to_owned(),
-        });
+        out.push(Variant::rig(
+            format!("realistic without {what}"),
+            (*off).to_owned(),
+        ));
         // Every other effect off: this one alone.
         let mut others = toml::Table::new();
         for (j, (_, patch)) in EFFECTS_OFF.iter().enumerate().skip(1) {
@@ -77,11 +106,33 @@ pub fn variants() -> Vec<Variant> {
                 }
             }
         }
-        out.push(Variant {
-            name: format!("ideal with only {what}"),
-            patch: others.to_string(),
-        });
+        out.push(Variant::rig(
+            format!("ideal with only {what}"),
+            others.to_string(),
+        ));
     }
+    // What training and inference can do about it on the realistic rig.
+    out.extend([
+        Variant::realistic("realistic, 4× the data", 4 * TRAIN_EPISODES, &[], &[]),
+        Variant::realistic(
+            "realistic, history 2 (not 10)",
+            TRAIN_EPISODES,
+            &["--history", "2"],
+            &[],
+        ),
+        Variant::realistic(
+            "realistic, history dropout 0.3",
+            TRAIN_EPISODES,
+            &["--history-dropout", "0.3"],
+            &[],
+        ),
+        Variant::realistic(
+            "realistic, Huber likelihood (k = 2) in inference",
+            TRAIN_EPISODES,
+            &[],
+            &["--huber-k", "2"],
+        ),
+    ]);
     out
 }
 
@@ -111,13 +162,17 @@ fn measure(plan: &Plan, variant: &Variant) -> Result<Measured, HarnessError> {
         let out = dir.join(split);
         let sets = ["18", "30"].map(|cm| out.join(format!("collect-{cm}cm-seed{seed}.mcap")));
         if !sets.iter().all(|p| p.exists()) {
-            let episodes = if split == "train" { "67" } else { "8" };
+            let episodes = if split == "train" {
+                variant.episodes
+            } else {
+                8
+            };
             run_tool(
                 Command::new(plan.bin.join("sim_world"))
                     .arg("--config")
                     .arg(&mission)
                     .args(["collect", "--force", "--quiet", "--seed", &seed.to_string()])
-                    .args(["--episodes", episodes, "--out-dir"])
+                    .args(["--episodes", &episodes.to_string(), "--out-dir"])
                     .arg(&out),
                 &format!("{}: sim_world collect", variant.name),
             )?;
@@ -135,7 +190,8 @@ fn measure(plan: &Plan, variant: &Variant) -> Result<Measured, HarnessError> {
                 .arg("--data")
                 .arg(&train[1])
                 .arg("--out")
-                .arg(&model),
+                .arg(&model)
+                .args(&variant.train_args),
             &format!("{}: train", variant.name),
         )?;
     }
@@ -151,7 +207,8 @@ fn measure(plan: &Plan, variant: &Variant) -> Result<Measured, HarnessError> {
                 .arg("--data")
                 .arg(&held[1])
                 .arg("--json")
-                .arg(&json),
+                .arg(&json)
+                .args(&variant.sweep_args),
             &format!("{}: inference_sweep", variant.name),
         )?;
     }
@@ -230,8 +287,9 @@ pub fn markdown(measured: &[Measured], mission: &Path) -> String {
     let _ = writeln!(
         s,
         "`scripts/latent_information.sh` (`harness::latent_information`). Per rig variant of \
-         `{}`: data collected on that rig (67 episodes per string, seed 1), a structured latent \
-         model trained on them (`train` defaults), then on 8 unseen flights per string (seed \
+         `{}`: data collected on that rig (67 episodes per string, seed 1, unless the row says \
+         otherwise), a structured latent model trained on them (`train` defaults, unless the \
+         row says otherwise), then on 8 unseen flights per string (seed \
          2) the **exact** (grid) posterior, 100 ticks (25 s) each, and the evidence per row: \
          NLL at the other string's latent minus NLL at the flight's own (nats; the posterior \
          weighs it ×10, β = 0.1). Rows to decide = (2 sd / mean)², the window at which the \

@@ -39,7 +39,7 @@ pub struct EstimatorConfig {
     #[serde(default = "default_method")]
     pub method: InferenceMethod,
     /// Variational: inference steps per tick in lockstep (about what real time fits in
-    /// `budget_ms` on the reference machine).
+    /// `budget_ms` on a 2-core machine: 2.6 ms a step in `latent_step`).
     #[serde(default = "default_steps")]
     pub steps_per_tick: u64,
     /// Variational: minibatch of one step (released: 16).
