@@ -14,6 +14,10 @@ use crate::model::task_window::TaskWindow;
 use crate::model::trainer::Transitions;
 use crate::model::variational_posterior::VariationalPosterior;
 
+/// Most grid points: a new row costs one forward pass of points × members rows (121 × 5 for
+/// the 1-D default, ~5 ms here; 2048 points ≈ 80 ms, past the estimator's budget).
+pub const MAX_GRID_POINTS: usize = 2048;
+
 /// How the posterior is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -43,7 +47,8 @@ pub struct InferenceConfig {
     /// The likelihood's Huber threshold in predicted standard deviations
     /// (`gaussian_nll::value_nll`); infinite: the plain Gaussian of the method.
     pub huber_k: f32,
-    /// Grid: points per dimension.
+    /// Grid: points per dimension (the grid has grid_points^dims points, at most
+    /// [`MAX_GRID_POINTS`]: 121 for 1-D z, e.g. 31 for 2-D).
     pub grid_points: usize,
     /// Grid: it spans [−range, range] in each dimension (the prior's ±3 σ by default).
     pub grid_range: f32,
@@ -71,6 +76,17 @@ pub enum InferenceError {
     /// The grid was asked for a z it cannot cover.
     #[error("a grid posterior covers 1-D and 2-D z; this model's z has {0} dimensions")]
     GridDims(usize),
+    /// The grid would cost too much a tick (each new row is evaluated at every point).
+    #[error(
+        "a grid of {points} points ({dims}-D z): at most {MAX_GRID_POINTS}; lower grid_points \
+         (e.g. 31 for 2-D z)"
+    )]
+    GridSize {
+        /// Points the grid would have.
+        points: usize,
+        /// Latent dimensions.
+        dims: usize,
+    },
     /// A value out of its range.
     #[error("{0}")]
     Invalid(&'static str),
@@ -104,6 +120,10 @@ impl InferenceConfig {
                 return Err(InferenceError::Invalid(
                     "grid_points must be at least 3 and grid_range positive",
                 ));
+            }
+            let points = self.grid_points.saturating_pow(dims as u32);
+            if points > MAX_GRID_POINTS {
+                return Err(InferenceError::GridSize { points, dims });
             }
         }
         Ok(())
@@ -188,5 +208,36 @@ impl OnlinePosterior {
             }
             Self::Grid(g) => g.update(model, window, first_id),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn a_grid_too_big_for_a_tick_is_refused_naming_its_size() {
+        let grid = InferenceConfig {
+            method: InferenceMethod::Grid,
+            ..Default::default()
+        };
+        assert_eq!(grid.validate(1), Ok(()));
+        // The 1-D default squared: 14,641 points.
+        let e = grid.validate(2).unwrap_err();
+        assert_eq!(
+            e,
+            InferenceError::GridSize {
+                points: 14_641,
+                dims: 2
+            }
+        );
+        assert!(e.to_string().contains("14641 points"), "{e}");
+        let small = InferenceConfig {
+            grid_points: 31,
+            ..grid
+        };
+        assert_eq!(small.validate(2), Ok(()));
+        assert_eq!(small.validate(3), Err(InferenceError::GridDims(3)));
     }
 }

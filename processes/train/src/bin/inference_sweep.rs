@@ -66,6 +66,9 @@ struct Cli {
     /// Markdown report.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Grid points per latent dimension (at most 2048 in all: e.g. 31 for 2-D z).
+    #[arg(long, default_value_t = InferenceConfig::default().grid_points)]
+    grid_points: usize,
     /// The likelihood's Huber threshold (predicted σ; inf: Gaussian).
     #[arg(long, default_value_t = f32::INFINITY)]
     huber_k: f32,
@@ -122,6 +125,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         InferenceConfig {
             method: InferenceMethod::Grid,
             huber_k: cli.huber_k,
+            grid_points: cli.grid_points,
             ..Default::default()
         },
     )];
