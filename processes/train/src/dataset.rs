@@ -180,14 +180,23 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
             path: path.to_owned(),
             label: label_text.clone(),
         })?;
-    let name = meta
-        .get("string_length_m")
-        .map(|l| format!("string {l} m"))
-        .or_else(|| {
-            meta.get("payload_mass_kg")
-                .map(|m| format!("payload {m} kg"))
-        })
-        .unwrap_or_else(|| path.display().to_string());
+    let number = |key: &str| meta.get(key).and_then(|v| v.parse::<f64>().ok());
+    let name = match (
+        label.len(),
+        number("string_length_m"),
+        number("payload_mass_kg"),
+    ) {
+        // A task of the family: both of its labels' quantities, rounded.
+        (2.., Some(l), Some(m)) => format!("string {:.0} cm, payload {:.0} g", l * 100.0, m * 1e3),
+        _ => meta
+            .get("string_length_m")
+            .map(|l| format!("string {l} m"))
+            .or_else(|| {
+                meta.get("payload_mass_kg")
+                    .map(|m| format!("payload {m} kg"))
+            })
+            .unwrap_or_else(|| path.display().to_string()),
+    };
     episodes.retain(|e| e.len() > 1);
     if episodes.is_empty() {
         return Err(DatasetError::NoEpisodes {
@@ -268,6 +277,18 @@ mod tests {
             (d.label.as_slice(), d.name.as_str()),
             (&[1.0][..], "string 0.3 m")
         );
+        // A task of the family names both quantities.
+        let family = log(
+            &dir,
+            "family.mcap",
+            Some(&[
+                ("latent", "-0.4,0.6"),
+                ("string_length_m", "0.2197357"),
+                ("payload_mass_kg", "0.0123"),
+            ]),
+            5,
+        );
+        assert_eq!(read(&family).unwrap().name, "string 22 cm, payload 12 g");
 
         let cases = [
             (log(&dir, "plain.mcap", None, 5), "no `dataset` metadata"),
