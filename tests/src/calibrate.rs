@@ -696,10 +696,13 @@ impl Report {
     }
 }
 
-/// A fingerprint of what the flights depend on: the mission's text and the binaries that
-/// collect, train and fly (FNV-1a, hex). Cached flights live under it, so a changed rig or
-/// build never reuses them.
-pub fn fingerprint(mission: &Path, bin: &Path) -> Result<String, HarnessError> {
+/// The binaries the calibration's flights depend on: they collect, train and fly.
+pub const FLIGHT_BINARIES: [&str; 5] = ["sim_world", "train", "mpc_planner", "logger", "analyze"];
+
+/// A fingerprint of what cached results depend on: the mission's text and the `binaries`
+/// in `bin` (FNV-1a, hex). Cached results live under it, so a changed rig or build never
+/// reuses them.
+pub fn fingerprint(mission: &Path, bin: &Path, binaries: &[&str]) -> Result<String, HarnessError> {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut feed = |bytes: &[u8]| {
         for b in bytes {
@@ -707,7 +710,7 @@ pub fn fingerprint(mission: &Path, bin: &Path) -> Result<String, HarnessError> {
         }
     };
     feed(&std::fs::read(mission).map_err(|e| err(&mission.display().to_string(), e))?);
-    for name in ["sim_world", "train", "mpc_planner", "logger", "analyze"] {
+    for name in binaries {
         let p = bin.join(name);
         feed(&std::fs::read(&p).map_err(|e| err(&p.display().to_string(), e))?);
     }

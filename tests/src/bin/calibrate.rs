@@ -38,7 +38,11 @@ fn main() -> anyhow::Result<()> {
         .with_context(|| format!("mission {}", cli.config.display()))?;
     let bin = calibrate::release_bin_dir(&root);
     // Flights are reused only by a rerun of the same mission on the same binaries.
-    let work = work.join(calibrate::fingerprint(&mission, &bin)?);
+    let work = work.join(calibrate::fingerprint(
+        &mission,
+        &bin,
+        &calibrate::FLIGHT_BINARIES,
+    )?);
     // Absolute: the flights' missions live elsewhere and name the models by path.
     std::fs::create_dir_all(&work).with_context(|| format!("creating {}", work.display()))?;
     let work = work.canonicalize()?;

@@ -33,7 +33,11 @@ fn main() -> anyhow::Result<()> {
         .canonicalize()
         .with_context(|| format!("mission {}", cli.config.display()))?;
     let bin = calibrate::release_bin_dir(&root);
-    let work = cli.work_dir.join(calibrate::fingerprint(&mission, &bin)?);
+    // The variants depend on what collects, trains and measures.
+    let binaries = ["sim_world", "train", "inference_sweep"];
+    let work = cli
+        .work_dir
+        .join(calibrate::fingerprint(&mission, &bin, &binaries)?);
     std::fs::create_dir_all(&work).with_context(|| format!("creating {}", work.display()))?;
     let plan = Plan {
         mission: mission.clone(),
