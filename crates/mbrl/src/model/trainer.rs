@@ -593,3 +593,45 @@ pub fn train(
         split: (train_idx.len(), n_hold),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(episodes: &[u32]) -> Transitions {
+        Transitions {
+            inputs: vec![0.0; episodes.len()],
+            targets: vec![0.0; episodes.len()],
+            input_dim: 1,
+            target_dim: 1,
+            tasks: Vec::new(),
+            episodes: episodes.to_vec(),
+        }
+    }
+
+    #[test]
+    fn the_hold_out_takes_whole_episodes_and_never_all_of_them() {
+        // 10 episodes of 20 rows, interleaved as no dataset would be.
+        let eps: Vec<u32> = (0..200).map(|i| i % 10).collect();
+        let data = rows(&eps);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (order, n_hold) = holdout_order(&data, 30, &mut rng);
+        assert_eq!(n_hold, 40, "two whole episodes hold at least 30 rows");
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..200).collect::<Vec<_>>(), "every row once");
+        let held: std::collections::HashSet<u32> =
+            order[..n_hold].iter().map(|&i| eps[i]).collect();
+        assert!(order[n_hold..].iter().all(|&i| !held.contains(&eps[i])));
+        // However large the wish, one episode stays for training.
+        let (_, n_hold) = holdout_order(&data, 1000, &mut rng);
+        assert_eq!(n_hold, 180);
+        // Without episodes: single rows.
+        let single = Transitions {
+            episodes: Vec::new(),
+            ..data
+        };
+        let (order, n_hold) = holdout_order(&single, 30, &mut rng);
+        assert_eq!((order.len(), n_hold), (200, 30));
+    }
+}
