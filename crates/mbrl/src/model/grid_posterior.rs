@@ -40,6 +40,7 @@ pub struct GridPosterior {
     features: Vec<f32>,
     input: Vec<f32>,
     target: Vec<f32>,
+    /// Per grid point: the log posterior, then (in `update_moments`) its weight.
     log_w: Vec<f64>,
 }
 
@@ -96,21 +97,11 @@ impl GridPosterior {
         self.grid.len() / self.dims
     }
 
-    /// The grid point `g`.
-    pub fn point(&self, g: usize) -> &[f32] {
-        &self.grid[g * self.dims..(g + 1) * self.dims]
-    }
-
     /// Back to the prior (a task change).
     pub fn reset(&mut self) {
         self.nll.clear();
         self.first_id = self.next_id;
         self.update_moments();
-    }
-
-    /// The unnormalised log posterior at each grid point for the rows cached.
-    pub fn log_weights(&self) -> &[f64] {
-        &self.log_w
     }
 
     /// Follows `window` (whose oldest row has id `first_id`): drops the rows that left it,
@@ -202,27 +193,29 @@ impl GridPosterior {
                 *w -= f64::from(l) / f64::from(self.beta);
             }
         }
+        // The log weights become weights, relative to the largest (one exp a point).
         let top = self.log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut total = 0.0;
+        for lw in &mut self.log_w {
+            *lw = (*lw - top).exp();
+            total += *lw;
+        }
         let mut mean = [0.0f64; MAX_GRID_DIMS];
-        for (g, &lw) in self.log_w.iter().enumerate() {
-            let w = (lw - top).exp();
-            total += w;
+        for (g, &w) in self.log_w.iter().enumerate() {
             for (j, m) in mean.iter_mut().enumerate().take(self.dims) {
-                *m += w * f64::from(self.grid[g * self.dims + j]);
+                *m += w / total * f64::from(self.grid[g * self.dims + j]);
             }
         }
         let mut var = [0.0f64; MAX_GRID_DIMS];
-        for (g, &lw) in self.log_w.iter().enumerate() {
-            let w = (lw - top).exp() / total;
+        for (g, &w) in self.log_w.iter().enumerate() {
             for j in 0..self.dims {
-                let e = f64::from(self.grid[g * self.dims + j]) - mean[j] / total;
-                var[j] += w * e * e;
+                let e = f64::from(self.grid[g * self.dims + j]) - mean[j];
+                var[j] += w / total * e * e;
             }
         }
         let cell = f64::from(self.spacing).powi(2) / 12.0;
         for j in 0..self.dims {
-            self.q.mean[j] = (mean[j] / total) as f32;
+            self.q.mean[j] = mean[j] as f32;
             self.q.log_sigma[j] = (0.5 * (var[j] + cell).ln()) as f32;
         }
     }

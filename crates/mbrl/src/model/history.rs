@@ -160,11 +160,6 @@ impl RowBuilder {
         }
     }
 
-    /// The layout.
-    pub fn layout(&self) -> HistoryLayout {
-        self.layout
-    }
-
     /// Whether the newest observation was tracked.
     pub fn tracked(&self) -> bool {
         self.tracked

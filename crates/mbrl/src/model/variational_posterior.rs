@@ -43,7 +43,6 @@ pub struct VariationalPosterior {
     order: Vec<u32>,
     cursor: usize,
     drawn_for: (u64, usize),
-    steps: u64,
 }
 
 impl VariationalPosterior {
@@ -71,7 +70,6 @@ impl VariationalPosterior {
             order: Vec::new(),
             cursor: 0,
             drawn_for: (u64::MAX, 0),
-            steps: 0,
         }
     }
 
@@ -80,12 +78,6 @@ impl VariationalPosterior {
         self.q = Gaussian::prior(self.q.dims());
         self.adam.reset();
         self.drawn_for = (u64::MAX, 0);
-        self.steps = 0;
-    }
-
-    /// Steps since the last reset.
-    pub fn steps(&self) -> u64 {
-        self.steps
     }
 
     /// The next minibatch's rows: `batch` distinct rows of the window (all of it when
@@ -188,7 +180,6 @@ impl VariationalPosterior {
         let kl = self.q.kl_to_prior(d_mean, d_ls, self.beta);
         let (mean, log_sigma) = (&mut self.q.mean, &mut self.q.log_sigma);
         self.adam.step(&mut [mean, log_sigma], &[d_mean, d_ls], &[]);
-        self.steps += 1;
         nll + self.beta * kl
     }
 }
