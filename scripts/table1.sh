@@ -1,24 +1,15 @@
 #!/usr/bin/env bash
-# Table 1 in simulation: trains (or reuses) the latent, history and no-history models, flies
-# circle, square and figure-8 with the 18, 30 and 24 cm strings for the five controllers in
-# lockstep through the real process set, and writes results/table1.md with the plots under
-# results/table1/plots. Finished flights are kept in results/table1/runs.jsonl, so an
-# interrupted run resumes.
-#
-#   scripts/table1.sh [--quick] [--seeds N] [--no-build]
-#
-# --quick: one seed (45 flights, about 10 min on 2 cores); default 5 seeds (225 flights).
+# Usage: scripts/table1.sh [--quick] [--report] [--models N] [--seeds N] [--workers N]
+# Table 1 on the realistic rig (harness::table1): the latent model (z inferred, known, at
+# the prior mean), MBRL with and without history (N models each, trained on data of their
+# own seed) and the swept PID, on circle / square / figure-8 x 18 / 30 cm (and an unseen
+# 36 cm string), each on the same flight seeds, two laps with the second scored, in
+# lockstep through the real processes. Writes results/table1.md from
+# results/table1/runs.jsonl (--quick: results/table1-quick.*, one model and seed, the
+# trained strings); its last line is the BENCH line. Flights are appended as they land,
+# so an interrupted run resumes; --report only rewrites the report from runs.jsonl.
 set -euo pipefail
-root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-args=()
-build=1
-for a in "$@"; do
-    case "$a" in
-        --no-build) build=0 ;;
-        *) args+=("$a") ;;
-    esac
-done
-if [ "$build" = 1 ]; then
-    (cd "$root" && cargo build --release --workspace --bins --quiet)
-fi
-exec python3 "$root/scripts/table1.py" "${args[@]}"
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+cargo build --release --workspace --bins --quiet
+exec target/release/table1 "$@"

@@ -5,7 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 wire_struct! {
     /// True drone and payload state and the true latent label, published by the simulator.
-    #[type_name("latent_flight::SimGroundTruth::v2")]
+    #[type_name("latent_flight::SimGroundTruth::v3")]
     pub message struct SimGroundTruth {
         /// Common header.
         pub header: Header [""],
@@ -31,6 +31,12 @@ wire_struct! {
         pub payload_area_px: f32 ["px^2"],
         /// Velocity command the drone flies (normalised vx, vy, vz; zero when hovering).
         pub command: [f32; 3] ["1"],
+        /// The wind on the drone (horizontal gusts): a disturbance no command changes, the
+        /// same on every flight of one seed.
+        pub wind_mps: [f32; 3] ["m/s"],
+        /// The onboard velocity estimate's drift (what the Tello's loop mistakes for motion):
+        /// the same on every flight of one seed.
+        pub velocity_bias_mps: [f32; 3] ["m/s"],
         /// Latent dimensions in use.
         pub latent_dims: u8 [""],
         /// 1 when a payload hangs from the drone.

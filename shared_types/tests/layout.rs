@@ -16,7 +16,7 @@ fn expected_layout<T: WireMessage>() -> (usize, usize) {
         "latent_flight::Waypoints::v1" => (232, 8),
         "latent_flight::TaskEvent::v1" => (64, 8),
         "latent_flight::Health::v1" => (104, 8),
-        "latent_flight::SimGroundTruth::v2" => (128, 8),
+        "latent_flight::SimGroundTruth::v3" => (152, 8),
         "latent_flight::QuadcopterSample::v1" => (104, 8),
         other => panic!("no expected layout for {other}"),
     }

@@ -43,6 +43,26 @@ pub struct Flown {
     pub log: PathBuf,
 }
 
+/// Waits until the set's logger has subscribed to every topic (its log file appears,
+/// renamed from `.part`, as `launch.sh` waits for it): a lockstep flight can be over
+/// before a loaded machine has started the logger, and a fixed sleep then loses the log.
+fn wait_for_logger(set: &mut ProcessSet, dir: &Path) -> Result<(), HarnessError> {
+    let log = set.logs.last().cloned().unwrap_or_default();
+    let started = Instant::now();
+    while !std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
+        set.reap();
+        if set.live("logger").is_none() || started.elapsed() > Duration::from_secs(30) {
+            return Err(HarnessError(format!(
+                "{}: the logger did not open {} (see logger-0.stderr there)",
+                dir.display(),
+                log.display()
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(())
+}
+
 /// Flies `mission` with `patch` merged over it in lockstep for `sim_s` seconds, its files
 /// (mission, log, stderr) in `dir`; fails naming the process that did not exit cleanly.
 pub fn fly_lockstep(
@@ -66,8 +86,7 @@ pub fn fly_lockstep(
     for p in &processes {
         set.spawn(p).map_err(|e| err(p, e))?;
         if p == "logger" {
-            // The logger subscribes before anything is published.
-            std::thread::sleep(Duration::from_millis(300));
+            wait_for_logger(&mut set, dir)?;
         }
     }
     let started = Instant::now();

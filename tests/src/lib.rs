@@ -6,6 +6,7 @@
 //! built by `cargo build --workspace --bins` (which `scripts/test.sh` runs first).
 #![warn(missing_docs)]
 
+pub mod bootstrap;
 pub mod calibrate;
 pub mod faults;
 pub mod flight;
@@ -14,6 +15,8 @@ pub mod mission_patch;
 pub mod mutate;
 pub mod process_set;
 pub mod soak;
+pub mod table1;
+pub mod table1_report;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -2,10 +2,11 @@
 //! the sign of the action's effect: y = s · a + 0.3 x + noise, s = −1 (task 0) or +1 (task 1).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::grid_posterior::GridPosterior;
 use mbrl::model::latent::{LatentMode, LatentTraining};
-use mbrl::model::online_posterior::{InferenceConfig, OnlinePosterior};
+use mbrl::model::online_posterior::{InferenceConfig, InferenceMethod, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::{train, TrainConfig, Transitions};
 use mbrl::model::variational_posterior::VariationalPosterior;
@@ -214,4 +215,65 @@ fn the_grid_follows_a_sliding_window_as_if_evaluated_afresh() {
     assert!(rolling.q.mean[0] < -0.5, "{:?}", rolling.q);
     // A window that does not continue the cache (a task change without reset) is redone.
     assert_eq!(rolling.update(&model, &slice(0, 10), 100), 10);
+}
+
+#[test]
+fn a_context_encoder_trained_with_the_model_tells_the_tasks_apart_from_a_few_transitions() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut model =
+        ProbabilisticEnsemble::new(3, 3, vec![32, 32], 1, Activation::Silu, || rng.random())
+            .with_latent(1);
+    model.encoder = Some(ContextEncoder::new(
+        2,
+        1,
+        1,
+        vec![32],
+        Activation::Silu,
+        || rng.random(),
+    ));
+    let cfg = TrainConfig {
+        batch_size: 64,
+        max_epochs: 40,
+        patience: 40,
+        elites: 3,
+        latent: Some(LatentTraining {
+            dims: 1,
+            mode: LatentMode::Unstructured { tasks: 2 },
+            beta: 0.1,
+        }),
+        context_rows: 16,
+        ..Default::default()
+    };
+    let report = train(&mut model, &data(1500, &[0, 1], 1), &cfg, |_| {}).unwrap();
+    assert!(report.holdout_mse_per_dim[0] < 0.02, "{report:?}");
+    let (z0, z1) = (model.latents[0].mean[0], model.latents[1].mean[0]);
+    assert!((z0 - z1).abs() > 0.8, "encoded tasks at {z0} and {z1}");
+    // Online, the encoder's posterior of 8 fresh transitions of a task lies nearer its own
+    // task's than the other's, and the window's rows are encoded once each.
+    let cfg = InferenceConfig {
+        method: InferenceMethod::Encoder,
+        ..Default::default()
+    };
+    for (task, own, other) in [(0, z0, z1), (1, z1, z0)] {
+        let window = data(8, &[task], 60 + task as u64);
+        let mut q = OnlinePosterior::new(&model, 1, &cfg).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let n = q.fit(&model, &window, 0, &mut rng, 25, std::time::Duration::MAX);
+        assert_eq!(n, 8);
+        assert_eq!(
+            q.fit(&model, &window, 0, &mut rng, 25, std::time::Duration::MAX),
+            0
+        );
+        let m = q.posterior().mean[0];
+        assert!(
+            (m - own).abs() < (m - other).abs(),
+            "task {task}: encoded {m}, own {own}, other {other}"
+        );
+    }
+    // A model without an encoder cannot be asked for one.
+    let plain = meta_train(LatentMode::Unstructured { tasks: 2 });
+    assert_eq!(
+        OnlinePosterior::new(&plain, 1, &cfg).err(),
+        Some(mbrl::model::online_posterior::InferenceError::NoEncoder)
+    );
 }

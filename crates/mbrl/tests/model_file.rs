@@ -1,6 +1,7 @@
 //! Model files: save → load is exact; bad files are errors naming what is wrong.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::{Activation, Workspace};
 use mbrl::model::history::HistoryLayout;
 use mbrl::model::latent::Gaussian;
@@ -62,6 +63,7 @@ fn file() -> ModelFile {
             elites: vec![],
             training: serde_json::json!({"epochs": 3}),
             dataset_hash: "abc123".into(),
+            encoder_hidden: None,
         },
     }
 }
@@ -97,6 +99,28 @@ fn save_then_load_gives_bit_identical_predictions() {
         std::fs::metadata(&path).unwrap().permissions().mode() & 0o777,
         0o600
     );
+}
+
+#[test]
+fn a_context_encoder_is_saved_and_loaded_with_its_model() {
+    let dir = harness::TempDir::new("model_encoder").unwrap();
+    let path = dir.path().join("enc.safetensors");
+    let mut f = file();
+    let m = &f.model;
+    let (feat, d) = (m.input_dim() - m.latent_dims, m.output_dim());
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    f.model.encoder = Some(ContextEncoder::new(
+        feat,
+        d,
+        m.latent_dims,
+        vec![8],
+        Activation::Silu,
+        || rng.random::<f32>() - 0.5,
+    ));
+    f.save(&path).unwrap();
+    let back = ModelFile::load(&path).unwrap();
+    assert_eq!(back.meta.encoder_hidden, Some(vec![8]));
+    assert_eq!(back.model.encoder, f.model.encoder);
 }
 
 fn bytes() -> Vec<u8> {

@@ -376,6 +376,11 @@ impl PayloadDrone {
         self.velocity_bias_mps = bias_mps;
     }
 
+    /// The onboard velocity estimate's bias, m/s.
+    pub fn velocity_bias_mps(&self) -> Vector3<f64> {
+        self.velocity_bias_mps
+    }
+
     /// Sets the share of the rated thrust the battery gives (0..1], held until changed.
     pub fn set_thrust_share(&mut self, share: f64) {
         self.thrust_share = share;

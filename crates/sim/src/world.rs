@@ -674,6 +674,8 @@ impl SimWorld {
                 self.command.y as f32,
                 self.command.z as f32,
             ],
+            wind_mps: v3(&self.wind_mps),
+            velocity_bias_mps: v3(&self.drone.velocity_bias_mps()),
             latent_dims: self.params.latent.len() as u8,
             payload_attached: u8::from(p.has_payload()),
             ..Default::default()

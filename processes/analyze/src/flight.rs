@@ -183,6 +183,37 @@ impl Flight {
         Ok(flight)
     }
 
+    /// Mean pixel error of each lap of a closed path (a lap: the waypoint index from
+    /// k·points to (k + 1)·points − 1), and how many laps were flown to their last waypoint.
+    pub fn laps(&self) -> (Vec<Option<f64>>, usize) {
+        let mut sums: Vec<(f64, usize)> = Vec::new();
+        let mut completed = 0;
+        for t in &self.ticks {
+            let (Some(w), obs) = (t.goal, t.obs) else {
+                continue;
+            };
+            if w.started != 1 || w.path_points == 0 {
+                continue;
+            }
+            let points = w.path_points as usize;
+            let lap = w.index as usize / points;
+            completed = completed.max((w.index as usize + 1) / points);
+            if sums.len() <= lap {
+                sums.resize(lap + 1, (0.0, 0));
+            }
+            if let Some(o) = obs.filter(|o| tracked(o) && w.count > 0) {
+                let e = f64::from(o.u_px - w.u_px[0]).hypot(f64::from(o.v_px - w.v_px[0]));
+                sums[lap].0 += e;
+                sums[lap].1 += 1;
+            }
+        }
+        let means = sums
+            .iter()
+            .map(|&(s, n)| (n > 0).then(|| s / n as f64))
+            .collect();
+        (means, completed)
+    }
+
     /// Pixel error of each tick on the path: (tick, segment, error).
     pub fn errors(&self) -> Vec<(u64, usize, f64)> {
         self.ticks
@@ -235,6 +266,10 @@ pub struct FlightSummary {
     pub tracking_error_px: Option<f64>,
     /// The same per quarter of the path's waypoints.
     pub segment_error_px: [Option<f64>; SEGMENTS],
+    /// The same per lap of a closed path (the last one possibly unfinished).
+    pub lap_error_px: Vec<Option<f64>>,
+    /// Laps flown to their last waypoint.
+    pub laps_completed: usize,
     /// Ticks that count in the tracking error.
     pub tracked_on_path: usize,
     /// Ticks at which the payload was not tracked.
@@ -246,6 +281,9 @@ pub struct FlightSummary {
     /// Seconds from the first estimate (of the last task epoch) until the estimate stays
     /// within [`LATENT_TOLERANCE`] of the truth.
     pub latent_converged_s: Option<f64>,
+    /// Seconds from the same first estimate until the estimate first comes within
+    /// [`LATENT_TOLERANCE`] of the truth.
+    pub latent_first_within_s: Option<f64>,
     /// Per task epoch (a pickup or dropoff starts one): epoch, its true latent, the last
     /// estimate in it, and the seconds from its first estimate to convergence.
     pub epochs: Vec<EpochFigures>,
@@ -270,6 +308,16 @@ pub struct EpochFigures {
     pub converged_s: Option<f64>,
     /// Its duration in seconds.
     pub duration_s: f64,
+}
+
+/// Seconds from the start of `points` until the estimate first comes within tolerance.
+pub fn first_within_s(points: &[LatentPoint]) -> Option<f64> {
+    let first = points.first()?;
+    let z = points.last()?.truth?;
+    points
+        .iter()
+        .find(|l| (l.mean - l.truth.unwrap_or(z)).abs() <= LATENT_TOLERANCE)
+        .map(|l| l.t_s - first.t_s)
 }
 
 /// Seconds from the start of `points` until the estimate stays within tolerance.
@@ -357,15 +405,19 @@ impl FlightSummary {
             i = j;
         }
         let p = &flight.plan_ms;
+        let (lap_error_px, laps_completed) = flight.laps();
         Self {
             ticks: flight.ticks.len(),
             tracking_error_px: mean(&mut errors.iter().map(|e| e.2)),
             segment_error_px,
+            lap_error_px,
+            laps_completed,
             tracked_on_path: errors.len(),
             untracked,
             failures,
             latent_final: flight.latents.last().map(|l| (l.mean, l.truth)),
             latent_converged_s: convergence_s(&flight.latents[since..]),
+            latent_first_within_s: first_within_s(&flight.latents[since..]),
             epochs,
             missed_deadlines: flight
                 .missed_by_process
@@ -382,17 +434,21 @@ impl FlightSummary {
     pub fn to_json(&self, log: &Path) -> String {
         let num = |v: Option<f64>| v.map_or("null".to_owned(), |x| format!("{x:.4}"));
         let segs: Vec<String> = self.segment_error_px.iter().map(|s| num(*s)).collect();
+        let laps: Vec<String> = self.lap_error_px.iter().map(|s| num(*s)).collect();
         let fails: Vec<String> = self.failures.iter().map(|f| format!("\"{f}\"")).collect();
         format!(
-            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{}}}",
+            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{}}}",
             log.display().to_string(),
             self.ticks,
             num(self.tracking_error_px),
             segs.join(","),
+            laps.join(","),
+            self.laps_completed,
             fails.join(","),
             num(self.latent_final.map(|l| f64::from(l.0))),
             num(self.latent_final.and_then(|l| l.1).map(f64::from)),
             num(self.latent_converged_s),
+            num(self.latent_first_within_s),
             self.missed_deadlines,
             num(self.plan_ms.map(|p| p.0)),
             num(self.plan_ms.map(|p| p.1)),
@@ -420,6 +476,19 @@ impl fmt::Display for FlightSummary {
                     .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
                     .collect();
                 writeln!(f, "per quarter:      {} px", segs.join(" / "))?;
+                if self.lap_error_px.len() > 1 {
+                    let laps: Vec<String> = self
+                        .lap_error_px
+                        .iter()
+                        .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
+                        .collect();
+                    writeln!(
+                        f,
+                        "per lap:          {} px ({} completed)",
+                        laps.join(" / "),
+                        self.laps_completed
+                    )?;
+                }
             }
             None => writeln!(
                 f,
@@ -474,5 +543,85 @@ impl fmt::Display for FlightSummary {
             Some((p50, p99)) => writeln!(f, "plan time:        p50 {p50:.1} ms, p99 {p99:.1} ms"),
             None => writeln!(f, "plan time:        -"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A tick at waypoint `index` of an 8-point closed path, `e` px right of it (`None`:
+    /// untracked).
+    fn tick(step: u64, index: u32, e: Option<f32>) -> Tick {
+        let mut w = Waypoints {
+            index,
+            path_points: 8,
+            count: 1,
+            started: 1,
+            ..Default::default()
+        };
+        w.u_px[0] = 100.0;
+        let obs = PayloadObservation {
+            u_px: 100.0 + e.unwrap_or(0.0),
+            track_state: if e.is_some() {
+                TrackState::Stable.to_wire()
+            } else {
+                TrackState::None.to_wire()
+            },
+            ..Default::default()
+        };
+        Tick {
+            step,
+            t_s: step as f64 * 0.25,
+            obs: Some(obs),
+            goal: Some(w),
+        }
+    }
+
+    #[test]
+    fn laps_are_scored_apart_and_counted_when_flown_to_their_last_waypoint() {
+        let mut f = Flight::default();
+        // Lap 0: 4 px; lap 1: 2 px with one untracked tick; lap 2: 6 px, not finished.
+        for i in 0..8 {
+            f.ticks.push(tick(i, i as u32, Some(4.0)));
+        }
+        for i in 8..16 {
+            let e = if i == 9 { None } else { Some(2.0) };
+            f.ticks.push(tick(i, i as u32, e));
+        }
+        for i in 16..19 {
+            f.ticks.push(tick(i, i as u32, Some(6.0)));
+        }
+        let (laps, completed) = f.laps();
+        assert_eq!(laps, vec![Some(4.0), Some(2.0), Some(6.0)]);
+        assert_eq!(completed, 2);
+        let s = FlightSummary::of(&f);
+        assert_eq!(s.lap_error_px.len(), 3);
+        assert!(s
+            .to_json(Path::new("x"))
+            .contains("\"lap_error_px\":[4.0000,2.0000,6.0000],\"laps_completed\":2"));
+    }
+
+    #[test]
+    fn the_first_entry_within_tolerance_comes_before_convergence_for_good() {
+        let p = |t_s: f64, mean: f32| LatentPoint {
+            t_s,
+            mean,
+            sigma: 0.1,
+            truth: Some(1.0),
+            epoch: 0,
+        };
+        // In at 1 s, out again at 2 s, in for good from 3 s.
+        let pts = [
+            p(0.0, 0.0),
+            p(1.0, 0.9),
+            p(2.0, 0.5),
+            p(3.0, 1.1),
+            p(4.0, 1.0),
+        ];
+        assert_eq!(first_within_s(&pts), Some(1.0));
+        assert_eq!(convergence_s(&pts), Some(3.0));
+        assert_eq!(first_within_s(&pts[..1]), None);
     }
 }

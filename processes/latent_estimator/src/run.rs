@@ -34,8 +34,8 @@ pub struct EstimatorConfig {
     /// Transitions kept: every one since the task change, up to this many (oldest dropped).
     #[serde(default = "default_window")]
     pub window: usize,
-    /// `variational` (the method: Adam on the Gaussian's μ, log σ) or `grid` (the exact
-    /// posterior on a grid of z; 1-D and 2-D z).
+    /// `variational` (the method: Adam on the Gaussian's μ, log σ), `grid` (the exact
+    /// posterior on a grid of z; 1-D and 2-D z) or `encoder` (the model's context encoder).
     #[serde(default = "default_method")]
     pub method: InferenceMethod,
     /// Variational: inference steps per tick in lockstep (about what real time fits in

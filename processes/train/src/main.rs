@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::{Parser, ValueEnum};
+use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{transitions, HistoryLayout};
 use mbrl::model::latent::{LatentMode, LatentTraining};
@@ -28,6 +29,10 @@ enum Latent {
     Unstructured,
     /// No latent ("MBRL with history" / "without history").
     None,
+    /// Unstructured latent given by a context encoder of the task's transitions, trained
+    /// with the ensemble (the PEARL / CaDM comparison; `[latent_estimator] method =
+    /// "encoder"` uses it).
+    Encoder,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -84,6 +89,13 @@ struct Cli {
     /// mean), so the model must also predict from z alone.
     #[arg(long, default_value_t = 0.0)]
     history_dropout: f32,
+    /// `--latent encoder`: hidden widths of the context encoder.
+    #[arg(long, value_delimiter = ',', default_values_t = [64, 64])]
+    encoder_hidden: Vec<usize>,
+    /// `--latent encoder`: the largest context (transitions of one task) a training step
+    /// encodes; each step draws a size from 1 to it.
+    #[arg(long, default_value_t = 64)]
+    context_rows: usize,
     /// Seed of initialisation, split, bootstrap and latent samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -135,7 +147,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 beta: cli.beta,
             })
         }
-        Latent::Unstructured => Some(LatentTraining {
+        Latent::Unstructured | Latent::Encoder => Some(LatentTraining {
             dims: cli.latent_dims,
             mode: LatentMode::Unstructured { tasks: sets.len() },
             beta: cli.beta,
@@ -155,6 +167,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         || rng.random(),
     )
     .with_latent(dz);
+    let activation = model.net.shape().activation;
+    if cli.latent == Latent::Encoder {
+        model.encoder = Some(ContextEncoder::new(
+            layout.feature_dim(),
+            mbrl::model::history::OBS_DIM,
+            dz,
+            cli.encoder_hidden.clone(),
+            activation,
+            || rng.random(),
+        ));
+    }
     let cfg = TrainConfig {
         batch_size: cli.batch,
         max_epochs: cli.epochs,
@@ -165,6 +188,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         latent,
         history_dropout: cli.history_dropout,
         history_columns: layout.history_columns(),
+        context_rows: cli.context_rows,
         ..Default::default()
     };
     println!(
@@ -237,6 +261,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 Latent::Structured => "structured",
                 Latent::Unstructured => "unstructured",
                 Latent::None => "none",
+                Latent::Encoder => "encoder",
             }
             .into(),
             tasks: if dz > 0 {
@@ -258,9 +283,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 "seed": cli.seed,
                 "patience": cli.patience,
                 "history_dropout": cli.history_dropout,
+                "context_rows": (cli.latent == Latent::Encoder).then_some(cli.context_rows),
                 "latents": latents,
             }),
             dataset_hash: format!("{hash:016x}"),
+            encoder_hidden: None,
         },
         model,
     };

@@ -1,5 +1,8 @@
 //! The dynamics model: the ensemble network and its probabilistic head.
 
+pub mod context_encoder;
+pub mod context_training;
+pub mod encoder_posterior;
 pub mod ensemble_mlp;
 pub mod fast_exp;
 pub mod gaussian_nll;

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
+use crate::model::context_encoder::ContextEncoder;
 use crate::model::ensemble_mlp::{Activation, EnsembleMlp, EnsembleShape};
 use crate::model::gaussian_nll::LogVarBounds;
 use crate::model::history::HistoryLayout;
@@ -57,6 +58,11 @@ pub struct ModelMeta {
     pub training: serde_json::Value,
     /// Hash of the training data.
     pub dataset_hash: String,
+    /// Hidden widths of the context encoder, if the model has one (its tensors
+    /// `encoder.layer{i}.*`; the model's activation; input the features and the target,
+    /// output (μ, ln w) per latent dimension).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoder_hidden: Option<Vec<usize>>,
 }
 
 /// A model with what it needs to be used.
@@ -146,6 +152,7 @@ impl ModelFile {
         meta.action_history = self.history.action_history;
         meta.latent_dims = m.latent_dims;
         meta.elites = m.elites.clone();
+        meta.encoder_hidden = m.encoder.as_ref().map(|e| e.net.shape().hidden.clone());
 
         if m.latents.len() != meta.tasks.len() {
             return Err(ModelFileError::Metadata {
@@ -199,6 +206,20 @@ impl ModelFile {
             let sig: Vec<f32> = m.latents.iter().flat_map(|q| q.log_sigma.clone()).collect();
             tensors.push(("latents.mean".into(), vec![t, dz], to_bytes(&means)));
             tensors.push(("latents.log_sigma".into(), vec![t, dz], to_bytes(&sig)));
+        }
+        if let Some(e) = &m.encoder {
+            for (i, l) in e.net.layers.iter().enumerate() {
+                tensors.push((
+                    format!("encoder.layer{i}.weight"),
+                    vec![1, l.in_dim, l.out_dim],
+                    to_bytes(&l.weights),
+                ));
+                tensors.push((
+                    format!("encoder.layer{i}.bias"),
+                    vec![1, l.out_dim],
+                    to_bytes(&l.bias),
+                ));
+            }
         }
         let json = serde_json::to_string(&meta).map_err(|e| ModelFileError::Metadata {
             path: path.to_path_buf(),
@@ -379,6 +400,28 @@ impl ModelFile {
                 reason: format!("elite {e} of {} members", meta.members),
             });
         }
+        let encoder = match &meta.encoder_hidden {
+            None => None,
+            Some(hidden) => {
+                let dz = meta.latent_dims;
+                if dz == 0 {
+                    return Err(ModelFileError::Metadata {
+                        path: p(),
+                        reason: "a context encoder without latent dimensions".into(),
+                    });
+                }
+                let (f, d) = (meta.input_dim - dz, meta.output_dim);
+                let mut e = ContextEncoder::new(f, d, dz, hidden.clone(), activation, || 0.0);
+                for (i, l) in e.net.layers.iter_mut().enumerate() {
+                    l.weights = tensor(
+                        &format!("encoder.layer{i}.weight"),
+                        &[1, l.in_dim, l.out_dim],
+                    )?;
+                    l.bias = tensor(&format!("encoder.layer{i}.bias"), &[1, l.out_dim])?;
+                }
+                Some(e)
+            }
+        };
         let model = ProbabilisticEnsemble {
             net,
             bounds,
@@ -387,6 +430,7 @@ impl ModelFile {
             elites: meta.elites.clone(),
             latent_dims: meta.latent_dims,
             latents,
+            encoder,
         };
         Ok(Self {
             model,

@@ -1,11 +1,13 @@
 //! [`OnlinePosterior`]: the current task's posterior over z, inferred online with the
 //! network frozen, by the method's variational inference or by the exact grid
-//! ([`InferenceMethod`]); both fit the same β-ELBO of the [`TaskWindow`]'s rows.
+//! ([`InferenceMethod`]), both fitting the same β-ELBO of the [`TaskWindow`]'s rows; or
+//! given at once by a context encoder trained with the model (the comparison).
 
 use std::time::{Duration, Instant};
 
 use rand_chacha::ChaCha8Rng;
 
+use crate::model::encoder_posterior::EncoderPosterior;
 use crate::model::grid_posterior::{GridPosterior, MAX_GRID_DIMS};
 use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
@@ -26,6 +28,8 @@ pub enum InferenceMethod {
     Variational,
     /// The exact optimum on a grid of z (1-D and 2-D z).
     Grid,
+    /// The model's context encoder (`train --latent encoder`): no optimisation.
+    Encoder,
 }
 
 /// Settings of online inference.
@@ -90,6 +94,11 @@ pub enum InferenceError {
     /// A value out of its range.
     #[error("{0}")]
     Invalid(&'static str),
+    /// The encoder was asked of a model without one.
+    #[error(
+        "method \"encoder\" needs a model trained with a context encoder (train --latent encoder)"
+    )]
+    NoEncoder,
 }
 
 impl InferenceConfig {
@@ -137,6 +146,8 @@ pub enum OnlinePosterior {
     Variational(VariationalPosterior),
     /// The grid.
     Grid(GridPosterior),
+    /// The context encoder.
+    Encoder(EncoderPosterior),
 }
 
 impl OnlinePosterior {
@@ -159,6 +170,16 @@ impl OnlinePosterior {
                 cfg.beta,
                 cfg.huber_k,
             )),
+            InferenceMethod::Encoder => Self::Encoder(
+                EncoderPosterior::new(model)
+                    .filter(|_| {
+                        model
+                            .encoder
+                            .as_ref()
+                            .is_some_and(|e| e.latent_dims == dims)
+                    })
+                    .ok_or(InferenceError::NoEncoder)?,
+            ),
         })
     }
 
@@ -167,6 +188,7 @@ impl OnlinePosterior {
         match self {
             Self::Variational(v) => &v.q,
             Self::Grid(g) => &g.q,
+            Self::Encoder(e) => &e.q,
         }
     }
 
@@ -175,6 +197,7 @@ impl OnlinePosterior {
         match self {
             Self::Variational(v) => v.reset(),
             Self::Grid(g) => g.reset(),
+            Self::Encoder(e) => e.reset(),
         }
     }
 
@@ -182,8 +205,8 @@ impl OnlinePosterior {
     /// so the posterior notices the window move on). Variational: steps until `max_steps` are done or
     /// `budget` is spent (checked between steps, so one step may overrun it) — the
     /// real-time estimator runs as many as fit the control period, lockstep a fixed count;
-    /// grid: evaluates the rows that entered the window (budget and count do not apply: a
-    /// tick adds one). Returns the steps, or rows, done.
+    /// grid and encoder: evaluate the rows that entered the window (budget and count do not
+    /// apply: a tick adds one). Returns the steps, or rows, done.
     pub fn fit(
         &mut self,
         model: &ProbabilisticEnsemble,
@@ -207,6 +230,7 @@ impl OnlinePosterior {
                 n
             }
             Self::Grid(g) => g.update(model, window, first_id),
+            Self::Encoder(e) => e.update(model, window, first_id),
         }
     }
 }

@@ -24,6 +24,9 @@ pub struct ProbabilisticEnsemble {
     pub latent_dims: usize,
     /// The training tasks' posteriors, after meta-training (empty without latent).
     pub latents: Vec<crate::model::latent::Gaussian>,
+    /// A context encoder trained with the network, which gives z from the current task's
+    /// transitions (`context_encoder`); `None`: z is inferred (or there is none).
+    pub encoder: Option<crate::model::context_encoder::ContextEncoder>,
 }
 
 impl ProbabilisticEnsemble {
@@ -51,6 +54,7 @@ impl ProbabilisticEnsemble {
             elites: (0..members).collect(),
             latent_dims: 0,
             latents: Vec::new(),
+            encoder: None,
         }
     }
 

@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::model::context_training::ContextTrainer;
 use crate::model::ensemble_mlp::{EnsembleMlp, Workspace};
 use crate::model::gaussian_nll::{gaussian_nll, LogVarBounds};
 use crate::model::latent::{Gaussian, LatentTraining};
@@ -67,6 +68,10 @@ pub struct TrainConfig {
     pub history_dropout: f32,
     /// The input columns that hold the history (`HistoryLayout::history_columns`).
     pub history_columns: std::ops::Range<usize>,
+    /// With a context encoder (`model.encoder`): the largest context a step draws per task
+    /// (`context_training`); the encoder gives every task's posterior, which `latent`
+    /// (unstructured, of the encoder's dimensions) weights in the ELBO.
+    pub context_rows: usize,
 }
 
 impl Default for TrainConfig {
@@ -83,6 +88,7 @@ impl Default for TrainConfig {
             latent: None,
             history_dropout: 0.0,
             history_columns: 0..0,
+            context_rows: 64,
         }
     }
 }
@@ -282,6 +288,19 @@ pub fn train(
             cfg.history_dropout, cfg.history_columns
         )));
     }
+    if let Some(enc) = &model.encoder {
+        let fits = cfg
+            .latent
+            .as_ref()
+            .is_some_and(|l| l.learns_means() && l.dims == enc.latent_dims && enc.feature_dim == f);
+        if !fits || enc.target_dim != d || cfg.context_rows == 0 {
+            return Err(TrainError::Config(format!(
+                "a context encoder of {}-D z over {} features needs unstructured latent \
+                 training of its dimensions and at least one context row",
+                enc.latent_dims, enc.feature_dim
+            )));
+        }
+    }
     let n = data.rows();
     let mut posteriors: Vec<Gaussian> = Vec::new();
     if let Some(latent) = &cfg.latent {
@@ -395,6 +414,15 @@ pub fn train(
     decay.extend([0.0, 0.0]);
     let mut adam = Adam::new(cfg.lr, &sizes);
     let mut adam_z = Adam::new(cfg.lr, &vec![dz; 2 * posteriors.len()]);
+    let norms = (&feature_norm, &target_norm);
+    let mut context = model.encoder.as_ref().map(|enc| {
+        let tasks = posteriors.len();
+        ContextTrainer::new(enc, tasks, cfg.context_rows, train_idx, task_of, cfg.lr)
+    });
+    if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
+        c.evaluate(enc, data, norms, &mut posteriors);
+        set_holdout_z(&mut holdout, &posteriors);
+    }
     let mut share = vec![0.0f32; posteriors.len()];
     let mut task_rows = vec![0usize; posteriors.len()];
     for &i in train_idx {
@@ -412,6 +440,7 @@ pub fn train(
         posteriors.clone(),
         score(&se0),
         0usize,
+        model.encoder.clone(),
     );
     let mut since_best = 0;
     let mut epochs = 0;
@@ -423,6 +452,9 @@ pub fn train(
         let steps = train_idx.len() / b;
         let mut loss_sum = 0.0f64;
         for s in 0..steps {
+            if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
+                c.draw(enc, data, norms, &mut rng, &mut posteriors);
+            }
             for (member, rows) in bootstrap.iter().enumerate() {
                 for (r, &i) in rows[s * b..(s + 1) * b].iter().enumerate() {
                     let k = member * b + r;
@@ -500,17 +532,21 @@ pub fn train(
                         g.mean.fill(0.0);
                     }
                 }
-                let mut params: Vec<&mut [f32]> = Vec::new();
-                for q in &mut posteriors {
-                    params.push(&mut q.mean);
-                    params.push(&mut q.log_sigma);
+                if let (Some(c), Some(enc)) = (&mut context, &mut model.encoder) {
+                    c.step(enc, &posteriors, &d_post);
+                } else {
+                    let mut params: Vec<&mut [f32]> = Vec::new();
+                    for q in &mut posteriors {
+                        params.push(&mut q.mean);
+                        params.push(&mut q.log_sigma);
+                    }
+                    let mut g: Vec<&[f32]> = Vec::new();
+                    for gq in &d_post {
+                        g.push(&gq.mean);
+                        g.push(&gq.log_sigma);
+                    }
+                    adam_z.step(&mut params, &g, &[]);
                 }
-                let mut g: Vec<&[f32]> = Vec::new();
-                for gq in &d_post {
-                    g.push(&gq.mean);
-                    g.push(&gq.log_sigma);
-                }
-                adam_z.step(&mut params, &g, &[]);
             }
             if !loss.is_finite() {
                 return Err(TrainError::Diverged { epoch });
@@ -532,6 +568,9 @@ pub fn train(
             g.push(&d_bounds.min);
             adam.step(&mut params, &g, &decay);
         }
+        if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
+            c.evaluate(enc, data, norms, &mut posteriors);
+        }
         set_holdout_z(&mut holdout, &posteriors);
         let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
         let current = score(&se);
@@ -543,6 +582,7 @@ pub fn train(
                 posteriors.clone(),
                 current,
                 epoch,
+                model.encoder.clone(),
             );
             since_best = 0;
         } else {
@@ -566,6 +606,7 @@ pub fn train(
     model.net = best.0;
     model.bounds = best.1;
     model.latents = best.2;
+    model.encoder = best.5;
     set_holdout_z(&mut holdout, &model.latents);
     let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
     let mut ranked: Vec<usize> = (0..m).collect();
