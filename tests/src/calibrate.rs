@@ -181,6 +181,8 @@ fn err(what: &str, e: impl std::fmt::Display) -> HarnessError {
 
 /// Runs a tool to its end; its stderr is the error when it fails.
 pub(crate) fn run_tool(cmd: &mut Command, what: &str) -> Result<(), HarnessError> {
+    // Its own process group: a Ctrl-C meant for the driver does not cut a training short.
+    std::os::unix::process::CommandExt::process_group(cmd, 0);
     let out = cmd.output().map_err(|e| err(what, e))?;
     if !out.status.success() {
         return Err(HarnessError(format!(

@@ -43,6 +43,12 @@ pub struct Flown {
     pub log: PathBuf,
 }
 
+/// How long a process of an experiment's flight waits for its input before it goes on
+/// without it (and counts a missed deadline). Longer than a mission's 2 s: a flight that
+/// goes on without an input is no longer the deterministic lockstep flight, and a loaded
+/// machine (two flights at once, the estimator niced) can starve a process for seconds.
+pub const LOCKSTEP_TIMEOUT_S: f64 = 30.0;
+
 /// Waits until the set's logger has subscribed to every topic (its log file appears,
 /// renamed from `.part`, as `launch.sh` waits for it): a lockstep flight can be over
 /// before a loaded machine has started the logger, and a fixed sleep then loses the log.
@@ -76,8 +82,8 @@ pub fn fly_lockstep(
     std::fs::create_dir_all(dir).map_err(|e| err(&dir.display().to_string(), e))?;
     let derived = dir.join("mission.toml");
     let patch = format!(
-        "{patch}\n[bus]\nprefix = \"{}\"\n\n[logger]\ndir = {}\n\n[clock]\nmode = \"lockstep\"\n\n\
-         [sim_world]\nduration_s = {sim_s}\n",
+        "{patch}\n[bus]\nprefix = \"{}\"\n\n[logger]\ndir = {}\n\n[clock]\nmode = \"lockstep\"\n\
+         lockstep_timeout_s = {LOCKSTEP_TIMEOUT_S}\n\n[sim_world]\nduration_s = {sim_s}\n",
         domain.prefix(),
         toml_path(dir),
     );

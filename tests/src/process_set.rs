@@ -65,6 +65,9 @@ impl ProcessSet {
     /// Starts an instance of `name` (a logger writes `run-N.mcap` in the set's directory).
     pub fn spawn(&mut self, name: &str) -> std::io::Result<()> {
         let mut cmd = Command::new(self.bin.join(name));
+        // A group of its own: a Ctrl-C at the terminal reaches the driver, which stops its
+        // flights in order, not every process at once.
+        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
         cmd.arg("--config")
             .arg(&self.mission)
             .arg("--prefix")

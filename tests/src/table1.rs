@@ -16,6 +16,8 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use serde::{Deserialize, Serialize};
 
 use crate::calibrate::run_tool;
@@ -222,6 +224,10 @@ pub struct Run {
     pub latent_truth: Option<f64>,
     /// Plan time p50, ms.
     pub plan_ms_p50: Option<f64>,
+    /// Lockstep deadlines a process missed (waited out [`crate::flight::LOCKSTEP_TIMEOUT_S`]
+    /// for an input and went on): such a flight is not the deterministic one.
+    #[serde(default)]
+    pub missed_deadlines: u64,
     /// The build that flew it ([`crate::calibrate::fingerprint`]).
     pub build: String,
 }
@@ -276,6 +282,7 @@ impl Run {
             latent_final: a["latent_final"].as_f64(),
             latent_truth: a["latent_truth"].as_f64(),
             plan_ms_p50: a["plan_ms_p50"].as_f64(),
+            missed_deadlines: a["missed_deadlines"].as_u64().unwrap_or(0),
             build: build.into(),
         }
     }
@@ -504,7 +511,7 @@ fn fly(plan: &Plan, job: &Job) -> Result<Run, HarnessError> {
 /// Trains what is missing, then flies every job `runs_file` lacks, `plan.workers` at a
 /// time, appending each as it lands (a file of another build is moved aside first).
 /// Returns every run of the file.
-pub fn run(plan: &Plan) -> Result<Vec<Run>, HarnessError> {
+pub fn run(plan: &Plan, stop: &AtomicBool) -> Result<Vec<Run>, HarnessError> {
     let mut done = read_runs(&plan.runs_file)?;
     if let Some(old) = done.iter().find(|r| r.build != plan.build) {
         // Another build's flights are kept beside, never mixed into this one's table.
@@ -541,6 +548,7 @@ pub fn run(plan: &Plan) -> Result<Vec<Run>, HarnessError> {
         .collect();
     pool(
         plan.workers,
+        stop,
         &trainings,
         |&(m, s)| ensure_model(plan, m, s),
         |_| Ok(()),
@@ -552,6 +560,7 @@ pub fn run(plan: &Plan) -> Result<Vec<Run>, HarnessError> {
     let mut landed = 0;
     pool(
         plan.workers,
+        stop,
         &todo,
         |j| fly(plan, j),
         |run: Run| {
@@ -583,10 +592,12 @@ pub fn run(plan: &Plan) -> Result<Vec<Run>, HarnessError> {
 }
 
 /// Runs `work` on every item, `workers` at a time (crossbeam channel as the queue), and
-/// hands each result to `land` on this thread as it arrives; the first error stops the
-/// queue (work under way finishes) and is returned.
+/// hands each result to `land` on this thread as it arrives. Once `stop` is set (Ctrl-C) or
+/// an error comes, no new item starts; the work under way finishes and lands. Returns the
+/// first error.
 fn pool<T: Sync, R: Send>(
     workers: usize,
+    stop: &AtomicBool,
     items: &[T],
     work: impl Fn(&T) -> Result<R, HarnessError> + Sync,
     mut land: impl FnMut(R) -> Result<(), HarnessError>,
@@ -597,14 +608,14 @@ fn pool<T: Sync, R: Send>(
     }
     drop(jobs);
     let (done, finished) = crossbeam_channel::unbounded();
-    let stop = std::sync::atomic::AtomicBool::new(false);
+    let failed = AtomicBool::new(false);
     let mut first_error = None;
     std::thread::scope(|s| {
         for _ in 0..workers.max(1) {
-            let (queue, done, work, stop) = (queue.clone(), done.clone(), &work, &stop);
+            let (queue, done, work, failed) = (queue.clone(), done.clone(), &work, &failed);
             s.spawn(move || {
                 for item in queue.iter() {
-                    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+                    if stop.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
                         break;
                     }
                     let _ = done.send(work(item));
@@ -613,9 +624,8 @@ fn pool<T: Sync, R: Send>(
         }
         drop(done);
         for r in finished.iter() {
-            let r = r.and_then(&mut land);
-            if let Err(e) = r {
-                stop.store(true, std::sync::atomic::Ordering::SeqCst);
+            if let Err(e) = r.and_then(&mut land) {
+                failed.store(true, Ordering::SeqCst);
                 first_error.get_or_insert(e);
             }
         }

@@ -165,7 +165,9 @@ fn header(s: &mut String, runs: &[Run]) {
          cell meets the same disturbances. {LAPS} laps per flight, the last scored: the mean \
          pixel error (640×480) of its ticks. Intervals: 95 %, hierarchical bootstrap \
          (models, then flights within each, {REPLICATES} replicates); with one model they \
-         hold flight-to-flight variance only. ✗n: n flights failed (not in the mean). Builds: \
+         hold flight-to-flight variance only. ✗n: n flights failed (not in the mean). ⏱n: in n \
+         flights a process waited out its lockstep timeout and went on without an input (not \
+         the deterministic flight). Builds: \
          {}.\n",
         models.len(),
         list(&models),
@@ -191,11 +193,15 @@ fn error_table(s: &mut String, runs: &[Run], cells: &[CellKey]) {
                 }
                 let (groups, failed) = by_model(&rs);
                 let seed = (ci_ * 100 + k) as u64;
-                let fail = if failed > 0 {
+                let mut fail = if failed > 0 {
                     format!(" ✗{failed}")
                 } else {
                     String::new()
                 };
+                let late = rs.iter().filter(|r| r.missed_deadlines > 0).count();
+                if late > 0 {
+                    fail += &format!(" ⏱{late}");
+                }
                 format!("{}{fail}", ci(hierarchical(&groups, seed, mean), 1))
             })
             .collect();
@@ -400,6 +406,7 @@ mod tests {
             latent_final: Some(0.9),
             latent_truth: Some(1.0),
             plan_ms_p50: Some(100.0),
+            missed_deadlines: u64::from(c == Controller::PriorLatent && f == 1),
             build: "abc".into(),
         }
     }
