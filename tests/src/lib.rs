@@ -15,6 +15,8 @@ pub mod mission_patch;
 pub mod mutate;
 pub mod process_set;
 pub mod soak;
+pub mod sweep;
+pub mod sweep_report;
 pub mod table1;
 pub mod table1_report;
 

@@ -329,12 +329,18 @@ impl Job {
 pub struct Plan {
     /// The mission whose rig flies (`config/default.toml`).
     pub mission: PathBuf,
-    /// Data, models and flights of this build.
+    /// Models and flights of this build.
     pub work_dir: PathBuf,
+    /// The datasets (one per training seed and string; plans of one rig share them).
+    pub data_dir: PathBuf,
     /// The built binaries.
     pub bin: PathBuf,
     /// Where every flight is appended.
     pub runs_file: PathBuf,
+    /// The controllers flown, in the table's order ([`CONTROLLERS`] for Table 1).
+    pub controllers: Vec<Controller>,
+    /// Arguments every training gets after its method's (the sweep's `--history N`).
+    pub train_args: Vec<String>,
     /// Training seeds.
     pub model_seeds: Vec<u64>,
     /// Flight seeds.
@@ -356,7 +362,7 @@ pub fn jobs(plan: &Plan) -> Vec<Job> {
     for (i, &model_seed) in plan.model_seeds.iter().enumerate() {
         for &flight_seed in &plan.flight_seeds {
             for &cell in &plan.cells {
-                for controller in CONTROLLERS {
+                for &controller in &plan.controllers {
                     let model_seed = match controller.method() {
                         Some(_) => model_seed,
                         None if i == 0 => 0,
@@ -426,7 +432,7 @@ fn err(what: &str, e: impl std::fmt::Display) -> HarnessError {
 
 /// The datasets of training seed `seed` (18 and 30 cm), collected once.
 fn ensure_data(plan: &Plan, seed: u64) -> Result<[PathBuf; 2], HarnessError> {
-    let data = plan.work_dir.join("data");
+    let data = &plan.data_dir;
     let sets = ["18", "30"].map(|cm| data.join(format!("collect-{cm}cm-seed{seed}.mcap")));
     if !sets.iter().all(|p| p.exists()) {
         eprintln!("table1: collecting data, seed {seed}");
@@ -436,7 +442,7 @@ fn ensure_data(plan: &Plan, seed: u64) -> Result<[PathBuf; 2], HarnessError> {
                 .arg(&plan.mission)
                 .args(["collect", "--force", "--quiet", "--seed", &seed.to_string()])
                 .arg("--out-dir")
-                .arg(&data),
+                .arg(data),
             "sim_world collect",
         )?;
     }
@@ -461,6 +467,7 @@ fn ensure_model(plan: &Plan, method: Method, seed: u64) -> Result<PathBuf, Harne
     run_tool(
         Command::new(plan.bin.join("train"))
             .args(method.train_args())
+            .args(&plan.train_args)
             .args(["--quiet", "--seed", &seed.to_string()])
             .arg("--data")
             .arg(&sets[0])
@@ -541,10 +548,14 @@ pub fn run(plan: &Plan, stop: &AtomicBool) -> Result<Vec<Run>, HarnessError> {
     for &seed in &plan.model_seeds {
         ensure_data(plan, seed)?;
     }
+    let methods: Vec<Method> = METHODS
+        .into_iter()
+        .filter(|m| plan.controllers.iter().any(|c| c.method() == Some(*m)))
+        .collect();
     let trainings: Vec<(Method, u64)> = plan
         .model_seeds
         .iter()
-        .flat_map(|&s| METHODS.iter().map(move |&m| (m, s)))
+        .flat_map(|&s| methods.iter().map(move |&m| (m, s)))
         .collect();
     pool(
         plan.workers,
@@ -652,8 +663,11 @@ mod tests {
         Plan {
             mission: "m.toml".into(),
             work_dir: "/w".into(),
+            data_dir: "/w/data".into(),
             bin: "/b".into(),
             runs_file: "/r/runs.jsonl".into(),
+            controllers: CONTROLLERS.to_vec(),
+            train_args: Vec::new(),
             model_seeds: vec![1, 2, 3],
             flight_seeds: vec![1, 2],
             cells: cells(true),

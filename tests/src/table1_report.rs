@@ -22,7 +22,7 @@ pub const TARGET_UNSEEN: f64 = 1.2;
 pub const TARGET_CONVERGE_S: f64 = 5.0;
 
 /// A cell as the runs name it.
-type CellKey = (String, String);
+pub(crate) type CellKey = (String, String);
 
 /// The cells present in `runs`, in the table's order (paths, then strings).
 fn cells_of(runs: &[Run]) -> Vec<CellKey> {
@@ -46,7 +46,7 @@ fn cells_of(runs: &[Run]) -> Vec<CellKey> {
     out
 }
 
-fn in_cell<'a>(runs: &'a [Run], c: Controller, cell: &CellKey) -> Vec<&'a Run> {
+pub(crate) fn in_cell<'a>(runs: &'a [Run], c: Controller, cell: &CellKey) -> Vec<&'a Run> {
     let mut v: Vec<&Run> = runs
         .iter()
         .filter(|r| r.controller == c.name() && (&r.path, &r.string) == (&cell.0, &cell.1))
@@ -56,7 +56,7 @@ fn in_cell<'a>(runs: &'a [Run], c: Controller, cell: &CellKey) -> Vec<&'a Run> {
 }
 
 /// The errors of `runs` grouped by model (failed flights left out), and the failures.
-fn by_model(runs: &[&Run]) -> (Vec<Vec<f64>>, usize) {
+pub(crate) fn by_model(runs: &[&Run]) -> (Vec<Vec<f64>>, usize) {
     let models: BTreeSet<u64> = runs.iter().map(|r| r.model_seed).collect();
     let groups = models
         .iter()
@@ -70,9 +70,9 @@ fn by_model(runs: &[&Run]) -> (Vec<Vec<f64>>, usize) {
     (groups, runs.iter().filter(|r| r.error_px.is_none()).count())
 }
 
-/// Pairs of (a, b) errors on the same flight seed, grouped by a's model; b is matched on
-/// the model too unless it has none (the PID).
-fn pairs(a: &[&Run], b: &[&Run]) -> Vec<Vec<(f64, f64)>> {
+/// Pairs of (a, b) errors on the same cell and flight seed, grouped by a's model; b is
+/// matched on the model too unless it has none (the PID).
+pub(crate) fn pairs(a: &[&Run], b: &[&Run]) -> Vec<Vec<(f64, f64)>> {
     let models: BTreeSet<u64> = a.iter().map(|r| r.model_seed).collect();
     models
         .iter()
@@ -81,7 +81,8 @@ fn pairs(a: &[&Run], b: &[&Run]) -> Vec<Vec<(f64, f64)>> {
                 .filter(|r| r.model_seed == m)
                 .filter_map(|ra| {
                     let rb = b.iter().find(|rb| {
-                        rb.flight_seed == ra.flight_seed
+                        (&rb.path, &rb.string, rb.flight_seed)
+                            == (&ra.path, &ra.string, ra.flight_seed)
                             && (rb.model_seed == ra.model_seed || rb.model_seed == 0)
                     })?;
                     Some((ra.error_px?, rb.error_px?))
@@ -91,16 +92,16 @@ fn pairs(a: &[&Run], b: &[&Run]) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
-fn ratio(p: &[&(f64, f64)]) -> f64 {
+pub(crate) fn ratio(p: &[&(f64, f64)]) -> f64 {
     let (a, b) = p.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
     a / b
 }
 
-fn difference(p: &[&(f64, f64)]) -> f64 {
+pub(crate) fn difference(p: &[&(f64, f64)]) -> f64 {
     p.iter().map(|(a, b)| a - b).sum::<f64>() / p.len() as f64
 }
 
-fn ci(i: Option<Interval>, digits: usize) -> String {
+pub(crate) fn ci(i: Option<Interval>, digits: usize) -> String {
     i.map_or("—".into(), |i| {
         format!("{:.d$} [{:.d$}, {:.d$}]", i.value, i.lo, i.hi, d = digits)
     })
@@ -125,7 +126,7 @@ fn paired(runs: &[Run], base: Controller, cell: &CellKey, seed: u64) -> Paired {
     }
 }
 
-fn median(v: &mut [f64]) -> f64 {
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
@@ -133,7 +134,7 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn fmt_s(x: f64) -> String {
+pub(crate) fn fmt_s(x: f64) -> String {
     if x.is_finite() {
         format!("{x:.1}")
     } else if x.is_nan() {

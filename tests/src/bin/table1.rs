@@ -90,9 +90,12 @@ fn plan(cli: &Cli, root: &std::path::Path, runs_file: PathBuf) -> anyhow::Result
     })?;
     Ok(Plan {
         mission,
+        data_dir: work.join("data"),
         work_dir: work,
         bin,
         runs_file,
+        controllers: table1::CONTROLLERS.to_vec(),
+        train_args: Vec::new(),
         model_seeds: n(cli.models, 3),
         flight_seeds: n(cli.seeds, 5),
         cells: table1::cells(!cli.quick),
