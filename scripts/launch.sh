@@ -6,8 +6,9 @@
 #
 # The logger starts first (so it sees everything), then `[launch] processes` in order. The run
 # ends after `--duration` / `[launch] duration_s`, as soon as any other process exits (the
-# simulator when its flight is done, or a process that failed), or on Ctrl-C / SIGTERM, which
-# are forwarded to every process. One exception: a tello_link that dies is restarted at once
+# simulator when its flight is done, or a process that failed), or on Ctrl-C / SIGTERM /
+# SIGHUP: the processes run in sessions of their own, so a terminal's Ctrl-C reaches this
+# script alone, which stops them in order (exit 0 unless a process failed). One exception: a tello_link that dies is restarted at once
 # with --take-over, so the drone is not left flying its last rc (up to 3 times; the run
 # still fails). The other processes are stopped first, the logger last, so the log holds
 # everything and is finished. Prints `log: PATH` and the log's summary; exits non-zero if
@@ -83,6 +84,17 @@ EOF
 base_prefix=${settings[0]}
 logdir=${settings[1]}
 [ -n "$duration" ] || duration=${settings[2]}
+# The run's length in ms (whole digits and up to 3 decimals of `duration`).
+deadline_ms=""
+if [ -n "$duration" ]; then
+    if ! [[ "$duration" =~ ^([0-9]+)([.]([0-9]*))?$ ]]; then
+        echo "launch.sh: [launch] duration_s '$duration' is not a number of seconds" >&2
+        exit 2
+    fi
+    frac="${BASH_REMATCH[3]}000"
+    deadline_ms=$(( 10#${BASH_REMATCH[1]} * 1000 + 10#${frac:0:3} ))
+fi
+
 read -r -a processes <<< "${settings[3]}"
 model=${settings[4]}
 
@@ -102,14 +114,18 @@ log="$logdir/run-$run_id.mcap"
 
 names=()
 pids=()
-# Starts process $1 (with extra arguments) in the background; its pid is in $spawned.
+# Starts process $1 (with extra arguments) in the background; its pid is in $spawned. Each
+# in a session of its own (setsid: a child of this script never leads a process group, so
+# setsid execs in place and $! is the process): a terminal's Ctrl-C goes to the whole
+# foreground group, and would stop every process at once, the drone's simulator before the
+# link has landed it. Only this script hears it, and stops them in order.
 spawn() {
     local name=$1; shift
     if [ "$name" = logger ]; then
         # Its own `log:` line would repeat ours.
-        "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" >&2 &
+        setsid "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" >&2 &
     else
-        "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" &
+        setsid "$bindir/$name" --config "$config" --prefix "$prefix" "${clock_args[@]}" "$@" &
     fi
     spawned=$!
 }
@@ -151,7 +167,13 @@ restart_dead_link() {
 
 stopping=0
 on_signal() { stopping=1; }
-trap on_signal INT TERM
+# A closed terminal (HUP) stops the run as Ctrl-C does: the children have no terminal.
+trap on_signal INT TERM HUP
+# Sleeps that a signal cuts short are not errors (set -e would end the script there, before
+# its ordered stop): a terminal's Ctrl-C reaches a running `sleep` too.
+pause() { sleep "$1" || true; }
+# Milliseconds since the epoch, in $now_ms (bash's clock: no `date` child to be cut short).
+now() { local t=${EPOCHREALTIME/[.,]/}; now_ms=$((t / 1000)); }
 
 start logger --output "$log"
 logger_pid=${pids[0]}
@@ -159,7 +181,7 @@ logger_pid=${pids[0]}
 for _ in $(seq 1 200); do
     [ -s "$log" ] && break
     kill -0 "$logger_pid" 2>/dev/null || break
-    sleep 0.05
+    pause 0.05
 done
 for p in "${processes[@]}"; do
     start "$p"
@@ -178,17 +200,16 @@ all_others_alive() {
 }
 
 start_s=$SECONDS
-deadline_ms=""
-[ -n "$duration" ] && deadline_ms=$(python3 -c "print(int(float('$duration') * 1000))")
-start_ms=$(date +%s%3N)
+now; start_ms=$now_ms
 while [ "$stopping" = 0 ]; do
     alive "$logger_pid" || break
     restart_dead_link && continue
     [ "${#pids[@]}" -gt 1 ] && ! all_others_alive && break
-    if [ -n "$deadline_ms" ] && [ $(( $(date +%s%3N) - start_ms )) -ge "$deadline_ms" ]; then
+    now
+    if [ -n "$deadline_ms" ] && [ $(( now_ms - start_ms )) -ge "$deadline_ms" ]; then
         break
     fi
-    sleep 0.05
+    pause 0.05
 done
 
 # Stop everything but the logger in reverse start order (the Tello link lands while the
@@ -197,14 +218,15 @@ done
 stop() {
     local pid=$1 name=$2 waited=0 t0
     alive "$pid" || return 0
-    t0=$(date +%s%3N)
+    now; t0=$now_ms
     kill -INT "$pid" 2>/dev/null || true
-    while alive "$pid" && [ "$waited" -lt 150 ]; do sleep 0.02; waited=$((waited + 1)); done
+    while alive "$pid" && [ "$waited" -lt 150 ]; do pause 0.02; waited=$((waited + 1)); done
     if alive "$pid"; then
         echo "launch.sh: $name (pid $pid) ignored SIGINT for 3 s; killing it" >&2
         kill -KILL "$pid" 2>/dev/null || true
     else
-        echo "launch.sh: stopped $name in $(( $(date +%s%3N) - t0 )) ms"
+        now
+        echo "launch.sh: stopped $name in $(( now_ms - t0 )) ms"
     fi
 }
 for (( i = ${#pids[@]} - 1; i > 0; i-- )); do

@@ -217,12 +217,32 @@ impl ChildGuard {
         }
     }
 
-    /// SIGKILL (the whole group, for [`ChildGuard::spawn_group`]) and reap.
+    /// Sends `signal` to the process group the child leads ([`ChildGuard::spawn_group`]), as
+    /// a terminal sends Ctrl-C to its foreground job.
+    pub fn signal_group(&self, signal: i32) {
+        if let (Some(c), true) = (&self.child, self.group) {
+            // SAFETY: kill(2) on the group our unreaped child leads.
+            unsafe { libc::kill(-(c.id() as i32), signal) };
+        }
+    }
+
+    /// SIGKILL (for [`ChildGuard::spawn_group`] the whole group and every descendant, which
+    /// may live in sessions of their own, as launch.sh's processes do) and reap.
     pub fn kill(&mut self) {
         if let Some(mut c) = self.child.take() {
             if self.group {
-                // SAFETY: kill(2) on the group our unreaped child leads.
-                unsafe { libc::kill(-(c.id() as i32), libc::SIGKILL) };
+                let pid = c.id() as i32;
+                // Stopped first, so that it starts nothing new while its tree is read.
+                // SAFETY: kill(2) on our unreaped child, then on the group it leads.
+                unsafe { libc::kill(pid, libc::SIGSTOP) };
+                let tree = descendants(pid);
+                unsafe { libc::kill(-pid, libc::SIGKILL) };
+                for d in tree {
+                    // SAFETY: pids read a moment ago as our child's descendants; a
+                    // descendant is not reaped before its parent waits, and its parent
+                    // is stopped or dead (then the pid is init's to reap).
+                    unsafe { libc::kill(d, libc::SIGKILL) };
+                }
             }
             let _ = c.kill();
             let _ = c.wait();
@@ -246,6 +266,37 @@ impl ChildGuard {
             }
         }
     }
+}
+
+/// Every live descendant of `pid` (children, their children, ...), read from `/proc`.
+pub fn descendants(pid: i32) -> Vec<i32> {
+    let parents: Vec<(i32, i32)> = std::fs::read_dir("/proc")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p: i32 = e.file_name().to_str()?.parse().ok()?;
+            let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
+            // `pid (comm) state ppid ...`: comm may hold spaces and parentheses.
+            let ppid = stat
+                .rsplit_once(')')?
+                .1
+                .split_whitespace()
+                .nth(1)?
+                .parse()
+                .ok()?;
+            Some((p, ppid))
+        })
+        .collect();
+    let mut out = vec![];
+    let mut frontier = vec![pid];
+    while let Some(p) = frontier.pop() {
+        for &(c, _) in parents.iter().filter(|(_, pp)| *pp == p) {
+            out.push(c);
+            frontier.push(c);
+        }
+    }
+    out
 }
 
 impl Drop for ChildGuard {

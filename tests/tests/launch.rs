@@ -116,7 +116,13 @@ fn sigint_to_launch_stops_every_process_cleanly_and_finishes_the_log() {
     let domain = harness::DomainGuard::new("launch_int");
     let prefix = domain.prefix().to_owned();
     let config = mission(tmp.path(), &prefix, 60.0, None);
-    let mut child = ChildGuard::spawn("launch.sh", &mut launch(&config)).unwrap();
+    // A group of its own, killed whole (with the processes launch.sh runs in sessions of
+    // their own) if the test fails.
+    let mut child = ChildGuard::spawn_group(
+        "launch.sh",
+        launch(&config).stdout(std::process::Stdio::piped()),
+    )
+    .unwrap();
     let mut lines = child.stdout_lines().unwrap();
     // Let the run get going: the log file appears once the logger is recording.
     let logs = tmp.path().join("logs");

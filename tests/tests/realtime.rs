@@ -159,7 +159,7 @@ budget_ms = 100
 }
 
 #[test]
-fn the_real_drone_path_keeps_flying_through_loss_and_duplicates_and_sigint_lands_and_finishes_the_log(
+fn the_real_drone_path_keeps_flying_through_loss_and_duplicates_and_a_terminals_ctrl_c_lands_and_finishes_the_log(
 ) {
     let tmp = TempDir::new("rt_link").unwrap();
     let domain = DomainGuard::new("rt_link");
@@ -223,13 +223,15 @@ path = "circle"
         ),
     )
     .unwrap();
-    let mut launch = ChildGuard::spawn(
+    // launch.sh leads a process group, as a shell's foreground job does.
+    let mut launch = ChildGuard::spawn_group(
         "launch.sh",
         Command::new(workspace_root().join("scripts/launch.sh"))
             .arg("--config")
             .arg(&config)
             .arg("--no-build")
-            .env("LF_BIN_DIR", bin_dir()),
+            .env("LF_BIN_DIR", bin_dir())
+            .stdout(std::process::Stdio::piped()),
     )
     .unwrap();
     let mut lines = launch.stdout_lines().unwrap();
@@ -240,7 +242,9 @@ path = "circle"
     assert!(up.is_some(), "the emulated drone never came up");
     std::thread::sleep(Duration::from_secs(14));
     let interrupted = Instant::now();
-    launch.signal(libc::SIGINT);
+    // Ctrl-C at a terminal: SIGINT to the whole foreground group (launch.sh and whatever
+    // it runs in the foreground at that moment, such as a `sleep`).
+    launch.signal_group(libc::SIGINT);
     let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
     let status = launch.wait_timeout(Duration::from_secs(10)).unwrap();
     let took = interrupted.elapsed();
@@ -373,4 +377,7 @@ path = "circle"
         "the drone flew the planner's command at {matches} of {} ticks",
         moving.len()
     );
+    // Every process ended on its own: nothing of the run is left in shared memory.
+    let left = harness::wait_for_no_leftovers(&prefix, Duration::from_secs(3));
+    assert!(left.is_empty(), "{left:?}");
 }
