@@ -162,6 +162,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     }
     let evidence = evidence(&file, &sets, cli.huber_k);
     let mut report = report(cli, &file, &sets, &outcomes);
+    if file.model.latent_dims > 1 {
+        report.push_str(&per_dimension(&grid, cli.tolerance));
+    }
     report.push_str(&evidence_markdown(&evidence));
     if let Some(path) = &cli.json {
         let text = json(&outcomes[0].runs, &evidence).to_string();
@@ -391,6 +394,31 @@ fn report(cli: &Cli, file: &ModelFile, sets: &[Dataset], outcomes: &[Outcome]) -
             "| {} | {first} | {good} | {within} | {last} | {gap} |",
             o.name
         );
+    }
+    s
+}
+
+/// The exact posterior's convergence in each latent dimension on its own (a 2-D latent
+/// may find one of its dimensions and not the other).
+fn per_dimension(grid: &[Trace], tol: f32) -> String {
+    let dims = grid.first().map_or(0, |t| t.label.len());
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\n## The exact posterior per latent dimension\n\nAs above, each dimension on its own \
+         (within {tol} of its label).\n\n| dimension | first within (s) | within for good (s) | \
+         within at the end | last error (median) |\n|---|---|---|---|---|"
+    );
+    for d in 0..dims {
+        let runs: Vec<Run> = grid
+            .iter()
+            .map(|t| {
+                let errors: Vec<f32> = t.means.iter().map(|m| (m[d] - t.label[d]).abs()).collect();
+                convergence(&errors, tol)
+            })
+            .collect();
+        let [first, good, within, last, _] = cells(&runs);
+        let _ = writeln!(s, "| z[{d}] | {first} | {good} | {within} | {last} |");
     }
     s
 }
