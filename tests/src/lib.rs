@@ -10,6 +10,7 @@ pub mod bootstrap;
 pub mod calibrate;
 pub mod faults;
 pub mod flight;
+pub mod interrupt;
 pub mod latent_information;
 pub mod mission_patch;
 pub mod mutate;

@@ -1,7 +1,6 @@
 //! The history sweep (`harness::sweep`): `scripts/sweep.sh [--report]`.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::Parser;
@@ -43,14 +42,9 @@ fn main() -> anyhow::Result<()> {
             flight_seeds: (1..=cli.seeds).collect(),
             workers: cli.workers,
         };
-        // Ctrl-C: no new flight starts; those under way land and are recorded.
-        static STOP: AtomicBool = AtomicBool::new(false);
-        ctrlc::set_handler(|| {
-            eprintln!("sweep: stopping after the flights under way");
-            STOP.store(true, Ordering::SeqCst);
-        })
-        .context("installing the Ctrl-C handler")?;
-        sweep::run(&plan, &STOP)?;
+        let stop =
+            harness::interrupt::stop_on_ctrl_c("sweep").context("installing the Ctrl-C handler")?;
+        sweep::run(&plan, stop)?;
     }
     let points = sweep::read(&results)?;
     anyhow::ensure!(!points.is_empty(), "results/sweep: no flights");

@@ -2,7 +2,6 @@
 //! `scripts/table1.sh [--quick] [--report]`.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::Parser;
@@ -47,15 +46,9 @@ fn main() -> anyhow::Result<()> {
     let out = root.join(format!("results/{name}.md"));
     if !cli.report {
         let plan = plan(&cli, &root, runs_file.clone())?;
-        // Ctrl-C: no new flight starts; those under way land and are recorded (the
-        // processes have groups of their own, so the terminal's signal does not cut them).
-        static STOP: AtomicBool = AtomicBool::new(false);
-        ctrlc::set_handler(|| {
-            eprintln!("table1: stopping after the flights under way");
-            STOP.store(true, Ordering::SeqCst);
-        })
-        .context("installing the Ctrl-C handler")?;
-        table1::run(&plan, &STOP)?;
+        let stop = harness::interrupt::stop_on_ctrl_c("table1")
+            .context("installing the Ctrl-C handler")?;
+        table1::run(&plan, stop)?;
     }
     let runs = table1::read_runs(&runs_file)?;
     anyhow::ensure!(!runs.is_empty(), "{}: no flights", runs_file.display());
