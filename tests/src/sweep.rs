@@ -110,6 +110,8 @@ pub fn point_plan(sp: &SweepPlan, point: Point) -> Result<Plan, HarnessError> {
 /// Flies every point's missing flights in [`points`]' order; returns each point's runs.
 /// Stops between points (and, inside one, after the flights under way) once `stop` is set.
 pub fn run(sp: &SweepPlan, stop: &AtomicBool) -> Result<Vec<(Point, Vec<Run>)>, HarnessError> {
+    std::fs::create_dir_all(&sp.work_dir)
+        .map_err(|e| HarnessError(format!("{}: {e}", sp.work_dir.display())))?;
     let mut out = Vec::new();
     for point in points() {
         if stop.load(Ordering::SeqCst) {
@@ -118,8 +120,6 @@ pub fn run(sp: &SweepPlan, stop: &AtomicBool) -> Result<Vec<(Point, Vec<Run>)>, 
             ));
         }
         eprintln!("sweep: {} rig, H = {}", point.rig, point.history);
-        std::fs::create_dir_all(sp.work_dir.as_path())
-            .map_err(|e| HarnessError(format!("{}: {e}", sp.work_dir.display())))?;
         let plan = point_plan(sp, point)?;
         out.push((point, table1::run(&plan, stop)?));
     }
@@ -158,8 +158,8 @@ mod tests {
     #[test]
     fn a_point_trains_with_its_history_and_shares_its_rigs_data() {
         let root = crate::workspace_root();
-        let bin = std::env::temp_dir().join(format!("sweep-bin-{}", std::process::id()));
-        std::fs::create_dir_all(&bin).unwrap();
+        let tmp = crate::TempDir::new("sweep_plan").unwrap();
+        let bin = tmp.path().to_path_buf();
         let mut names = FLIGHT_BINARIES.to_vec();
         names.push("latent_estimator");
         for name in names {
@@ -177,7 +177,6 @@ mod tests {
         let a = point_plan(&sp, points()[0]).unwrap();
         let b = point_plan(&sp, points()[2]).unwrap();
         let c = point_plan(&sp, points()[1]).unwrap();
-        std::fs::remove_dir_all(&bin).unwrap();
         assert_eq!(a.train_args, ["--history", "2"]);
         assert_eq!(b.train_args, ["--history", "4"]);
         assert_eq!(a.data_dir, b.data_dir, "one rig's points share its data");
