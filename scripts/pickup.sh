@@ -1,14 +1,29 @@
 #!/usr/bin/env bash
-# Pickup → carry → dropoff in simulation (issue 7): collects the no-payload dataset and trains
-# the three-task model once (models/latent3.safetensors), flies config/pickup.toml in
-# lockstep, and writes results/pickup.md with the latent's re-convergence per task epoch and
-# the plots results/pickup-{path,latent,plan-time}.png.
+# Pickup → carry → dropoff in simulation.
 #
-#   scripts/pickup.sh [--no-build]
+# The ideal rig (issue 7; the default): collects the no-payload dataset and trains the
+# three-task model once (models/latent3.safetensors), flies config/pickup.toml in lockstep,
+# and writes results/pickup.md with the latent's re-convergence per task epoch and the plots
+# results/pickup-{path,latent,plan-time}.png.
+#
+# --rig realistic (issue 15): the Rust driver target/release/pickup (harness::pickup) trains
+# 3 models per method on the task family and the drone without payload, flies
+# config/pickup-realistic.toml with the 2-D latent inferred, inferred with the probe, at its
+# prior mean, and MBRL with history, 3 flight seeds each, and writes
+# results/pickup-realistic.md (resumable; its flags, e.g. --report, after the rig).
+#
+#   scripts/pickup.sh [--no-build] [--rig ideal|realistic [driver flags]]
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bin="$root/target/release"
-[ "${1:-}" = "--no-build" ] || (cd "$root" && cargo build --release --workspace --bins --quiet)
+if [ "${1:-}" = "--no-build" ]; then shift; else (cd "$root" && cargo build --release --workspace --bins --quiet); fi
+rig=ideal
+if [ "${1:-}" = "--rig" ]; then rig=${2:?--rig needs ideal or realistic}; shift 2; fi
+case "$rig" in
+    ideal) ;;
+    realistic) cd "$root" && exec "$bin/pickup" "$@" ;;
+    *) echo "pickup.sh: --rig $rig: ideal or realistic" >&2; exit 2 ;;
+esac
 data="$root/data"
 model="$root/models/latent3.safetensors"
 if [ ! -f "$model" ]; then

@@ -12,7 +12,6 @@
 //! - Every flight is appended to `runs.jsonl` as it lands; a rerun flies only what is
 //!   missing, and [`crate::table1_report`] computes the tables from that file alone.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -23,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::calibrate::run_tool;
 use crate::flight::fly_lockstep;
 use crate::mission_patch::toml_path;
-use crate::HarnessError;
+use crate::{runs_file, HarnessError};
 
 /// A controller of the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -483,19 +482,7 @@ fn ensure_model(plan: &Plan, method: Method, seed: u64) -> Result<PathBuf, Harne
 
 /// The flights a `runs.jsonl` holds.
 pub fn read_runs(path: &Path) -> Result<Vec<Run>, HarnessError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(err(&path.display().to_string(), e)),
-    };
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| {
-            serde_json::from_str(l)
-                .map_err(|e| HarnessError(format!("{} line {}: {e}", path.display(), i + 1)))
-        })
-        .collect()
+    runs_file::read(path)
 }
 
 fn fly(plan: &Plan, job: &Job) -> Result<Run, HarnessError> {
@@ -575,13 +562,7 @@ pub fn run(plan: &Plan, stop: &AtomicBool) -> Result<Vec<Run>, HarnessError> {
         &todo,
         |j| fly(plan, j),
         |run: Run| {
-            let mut f = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&plan.runs_file)
-                .map_err(|e| err(&plan.runs_file.display().to_string(), e))?;
-            let line = serde_json::to_string(&run).map_err(|e| err("run", e))?;
-            writeln!(f, "{line}").map_err(|e| err(&plan.runs_file.display().to_string(), e))?;
+            runs_file::append(&plan.runs_file, &run)?;
             landed += 1;
             eprintln!(
                 "table1: [{landed}/{total}] {} {} {} m{} s{}: {}",
@@ -606,7 +587,7 @@ pub fn run(plan: &Plan, stop: &AtomicBool) -> Result<Vec<Run>, HarnessError> {
 /// hands each result to `land` on this thread as it arrives. Once `stop` is set (Ctrl-C) or
 /// an error comes, no new item starts; the work under way finishes and lands. Returns the
 /// first error.
-fn pool<T: Sync, R: Send>(
+pub(crate) fn pool<T: Sync, R: Send>(
     workers: usize,
     stop: &AtomicBool,
     items: &[T],

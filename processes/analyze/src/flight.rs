@@ -6,16 +6,19 @@ use std::path::Path;
 
 use anyhow::Context;
 use shared_types::topics::{
-    HEALTH, LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, SIM_GROUND_TRUTH,
+    HEALTH, LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, SIM_GROUND_TRUTH, TASK_EVENT,
     VELOCITY_COMMAND, WAYPOINTS,
 };
 use shared_types::{
-    Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth, TrackState,
-    VelocityCommand, Waypoints, WireMessage,
+    Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth, TaskEvent,
+    TaskEventKind, TrackState, VelocityCommand, Waypoints, WireMessage, MAX_LATENT_DIMS,
 };
 
-/// Distance from the truth within which the latent estimate counts as converged.
+/// Distance from the truth, in every dimension, within which the latent estimate counts as
+/// converged.
 pub const LATENT_TOLERANCE: f32 = 0.25;
+/// A latent value, the first [`LatentPoint::dims`] entries used.
+pub type Latent = [f32; MAX_LATENT_DIMS];
 /// Path segments the tracking error is reported for (quarters of the waypoints).
 pub const SEGMENTS: usize = 4;
 /// Image size of the error metric.
@@ -37,16 +40,42 @@ pub struct Tick {
 /// One latent estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatentPoint {
+    /// The tick whose transitions it includes.
+    pub step: u64,
     /// Seconds since the first estimate.
     pub t_s: f64,
-    /// Mean of dimension 0.
-    pub mean: f32,
-    /// Standard deviation of dimension 0.
-    pub sigma: f32,
+    /// Dimensions in use (those of the estimate, and of the truth if it has fewer).
+    pub dims: usize,
+    /// Posterior mean per dimension.
+    pub mean: Latent,
+    /// Posterior standard deviation per dimension.
+    pub sigma: Latent,
     /// The true latent then, if the simulator logged it.
-    pub truth: Option<f32>,
+    pub truth: Option<Latent>,
     /// Task epoch (changes at a pickup or dropoff).
     pub epoch: u32,
+}
+
+/// The dimensions a convergence figure looks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dims {
+    /// Every dimension in use: converged when each is within tolerance.
+    All,
+    /// One dimension.
+    One(usize),
+}
+
+impl LatentPoint {
+    /// Whether the estimate is within [`LATENT_TOLERANCE`] of `truth` in `dims`.
+    fn within(&self, truth: &Latent, dims: Dims) -> bool {
+        let range = match dims {
+            Dims::All => 0..self.dims,
+            Dims::One(d) => d..d + 1,
+        };
+        range
+            .into_iter()
+            .all(|d| (self.mean[d] - truth[d]).abs() <= LATENT_TOLERANCE)
+    }
 }
 
 /// Everything the figures and plots are computed from.
@@ -62,6 +91,9 @@ pub struct Flight {
     pub missed_by_process: BTreeMap<String, u64>,
     /// Ticks at which the true payload was outside the image.
     pub out_of_frame: usize,
+    /// Ticks at which the task changed (a pickup, a dropoff: each a `TaskEvent` that
+    /// flushes adaptation), in order.
+    pub task_changes: Vec<u64>,
 }
 
 fn decode<T: WireMessage>(data: &[u8], path: &Path) -> anyhow::Result<T> {
@@ -86,7 +118,7 @@ impl Flight {
         // Tick → camera frame the command of that tick was planned from.
         let mut planned_from: BTreeMap<u64, u64> = BTreeMap::new();
         let mut goals: BTreeMap<u64, Waypoints> = BTreeMap::new();
-        let mut latents: Vec<(LatentEstimate, Option<f32>)> = Vec::new();
+        let mut latents: Vec<(LatentEstimate, Option<SimGroundTruth>)> = Vec::new();
         let mut truth: Option<SimGroundTruth> = None;
         let mut flight = Flight::default();
         let mut error: Option<anyhow::Error> = None;
@@ -110,7 +142,7 @@ impl Flight {
                         goals.insert(w.header.step, w);
                     }
                     t if t == LATENT_ESTIMATE.info.name => {
-                        let z = truth.filter(|t| t.latent_dims > 0).map(|t| t.latent[0]);
+                        let z = truth.filter(|t| t.latent_dims > 0);
                         latents.push((decode(m.data, path)?, z));
                     }
                     t if t == SIM_GROUND_TRUTH.info.name => {
@@ -119,6 +151,12 @@ impl Flight {
                             flight.out_of_frame += 1;
                         }
                         truth = Some(g);
+                    }
+                    t if t == TASK_EVENT.info.name => {
+                        let e: TaskEvent = decode(m.data, path)?;
+                        if e.kind().is_some_and(TaskEventKind::flushes_adaptation) {
+                            flight.task_changes.push(e.header.step);
+                        }
                     }
                     t if t == PLAN_DIAGNOSTICS.info.name => {
                         let d: PlanDiagnostics = decode(m.data, path)?;
@@ -172,10 +210,13 @@ impl Flight {
         flight.latents = latents
             .iter()
             .map(|(l, z)| LatentPoint {
+                step: l.header.step,
                 t_s: l.header.stamp_ns.saturating_sub(t0) as f64 * 1e-9,
-                mean: l.mean[0],
-                sigma: l.sigma[0],
-                truth: *z,
+                dims: usize::from(z.map_or(l.dims, |z| z.latent_dims.min(l.dims)))
+                    .clamp(1, MAX_LATENT_DIMS),
+                mean: l.mean,
+                sigma: l.sigma,
+                truth: z.map(|z| z.latent),
                 epoch: l.task_epoch,
             })
             .collect();
@@ -270,19 +311,21 @@ pub struct FlightSummary {
     pub lap_error_px: Vec<Option<f64>>,
     /// Laps flown to their last waypoint.
     pub laps_completed: usize,
+    /// The same per task phase (the flight cut at each pickup and dropoff).
+    pub phase_error_px: Vec<Option<f64>>,
     /// Ticks that count in the tracking error.
     pub tracked_on_path: usize,
     /// Ticks at which the payload was not tracked.
     pub untracked: usize,
     /// What went wrong, if anything.
     pub failures: Vec<Failure>,
-    /// The last latent estimate (mean of dimension 0) and the true latent, if logged.
-    pub latent_final: Option<(f32, Option<f32>)>,
+    /// The last latent estimate (with the true latent, if logged).
+    pub latent_last: Option<LatentPoint>,
     /// Seconds from the first estimate (of the last task epoch) until the estimate stays
-    /// within [`LATENT_TOLERANCE`] of the truth.
+    /// within [`LATENT_TOLERANCE`] of the truth in every dimension.
     pub latent_converged_s: Option<f64>,
     /// Seconds from the same first estimate until the estimate first comes within
-    /// [`LATENT_TOLERANCE`] of the truth.
+    /// [`LATENT_TOLERANCE`] of the truth in every dimension.
     pub latent_first_within_s: Option<f64>,
     /// Per task epoch (a pickup or dropoff starts one): epoch, its true latent, the last
     /// estimate in it, and the seconds from its first estimate to convergence.
@@ -300,37 +343,67 @@ pub struct FlightSummary {
 pub struct EpochFigures {
     /// The epoch.
     pub epoch: u32,
-    /// Its true latent (dimension 0), if logged.
-    pub truth: Option<f32>,
-    /// The last estimate in it.
-    pub last: f32,
-    /// Seconds from its first estimate to convergence (`None`: not converged).
+    /// Its last estimate, with the truth then if logged.
+    pub last: LatentPoint,
+    /// Seconds from its first estimate to convergence in every dimension (`None`: not
+    /// converged).
     pub converged_s: Option<f64>,
+    /// The same per dimension (the first `last.dims` used).
+    pub converged_dim_s: [Option<f64>; MAX_LATENT_DIMS],
     /// Its duration in seconds.
     pub duration_s: f64,
 }
 
-/// Seconds from the start of `points` until the estimate first comes within tolerance.
-pub fn first_within_s(points: &[LatentPoint]) -> Option<f64> {
-    let first = points.first()?;
-    let z = points.last()?.truth?;
-    points
-        .iter()
-        .find(|l| (l.mean - l.truth.unwrap_or(z)).abs() <= LATENT_TOLERANCE)
-        .map(|l| l.t_s - first.t_s)
+impl EpochFigures {
+    /// The figures of `part`, one epoch's estimates (not empty).
+    fn of(part: &[LatentPoint]) -> Option<Self> {
+        let (first, last) = (part.first()?, *part.last()?);
+        let mut converged_dim_s = [None; MAX_LATENT_DIMS];
+        for (d, c) in converged_dim_s.iter_mut().enumerate().take(last.dims) {
+            *c = convergence_s(part, Dims::One(d));
+        }
+        Some(Self {
+            epoch: first.epoch,
+            last,
+            converged_s: convergence_s(part, Dims::All),
+            converged_dim_s,
+            duration_s: last.t_s - first.t_s,
+        })
+    }
 }
 
-/// Seconds from the start of `points` until the estimate stays within tolerance.
-pub fn convergence_s(points: &[LatentPoint]) -> Option<f64> {
-    let first = points.first()?;
+/// The truth of each point of `points`, the last one's where a point has none.
+fn truths(points: &[LatentPoint]) -> Option<impl Iterator<Item = (&LatentPoint, Latent)>> {
     let z = points.last()?.truth?;
-    let last_out = points
-        .iter()
-        .rposition(|l| (l.mean - l.truth.unwrap_or(z)).abs() > LATENT_TOLERANCE);
-    match last_out {
+    Some(points.iter().map(move |l| (l, l.truth.unwrap_or(z))))
+}
+
+/// Seconds from the start of `points` until the estimate first comes within tolerance in
+/// `dims`.
+pub fn first_within_s(points: &[LatentPoint], dims: Dims) -> Option<f64> {
+    let first = points.first()?;
+    truths(points)?
+        .find(|(l, z)| l.within(z, dims))
+        .map(|(l, _)| l.t_s - first.t_s)
+}
+
+/// Seconds from the start of `points` until the estimate stays within tolerance in `dims`.
+pub fn convergence_s(points: &[LatentPoint], dims: Dims) -> Option<f64> {
+    let first = points.first()?;
+    let outside: Vec<bool> = truths(points)?.map(|(l, z)| !l.within(&z, dims)).collect();
+    match outside.iter().rposition(|&o| o) {
         None => Some(0.0),
         Some(i) if i + 1 < points.len() => Some(points[i + 1].t_s - first.t_s),
         Some(_) => None,
+    }
+}
+
+/// `v`'s first `dims` values as `a` or `(a, b, …)`, two decimals.
+pub fn format_latent(v: &Latent, dims: usize) -> String {
+    let each: Vec<String> = v[..dims].iter().map(|x| format!("{x:.2}")).collect();
+    match each.len() {
+        1 => each[0].clone(),
+        _ => format!("({})", each.join(", ")),
     }
 }
 
@@ -386,24 +459,27 @@ impl FlightSummary {
             .iter()
             .position(|l| l.epoch == epoch)
             .unwrap_or(0);
-        let mut epochs = Vec::new();
-        let mut i = 0;
         let l = &flight.latents;
-        while i < l.len() {
-            let j = l[i..]
-                .iter()
-                .position(|p| p.epoch != l[i].epoch)
-                .map_or(l.len(), |n| i + n);
-            let part = &l[i..j];
-            epochs.push(EpochFigures {
-                epoch: l[i].epoch,
-                truth: part.last().and_then(|p| p.truth),
-                last: part.last().map_or(f32::NAN, |p| p.mean),
-                converged_s: convergence_s(part),
-                duration_s: part.last().map_or(0.0, |p| p.t_s) - l[i].t_s,
-            });
-            i = j;
-        }
+        let epochs = l
+            .chunk_by(|a, b| a.epoch == b.epoch)
+            .filter_map(EpochFigures::of)
+            .collect();
+        // Tracking per task phase: from each change's tick to the next's.
+        let mut bounds = vec![0];
+        bounds.extend(&flight.task_changes);
+        let phase_error_px = bounds
+            .iter()
+            .enumerate()
+            .map(|(i, &from)| {
+                let to = bounds.get(i + 1).copied().unwrap_or(u64::MAX);
+                mean(
+                    &mut errors
+                        .iter()
+                        .filter(|e| (from..to).contains(&e.0))
+                        .map(|e| e.2),
+                )
+            })
+            .collect();
         let p = &flight.plan_ms;
         let (lap_error_px, laps_completed) = flight.laps();
         Self {
@@ -412,12 +488,13 @@ impl FlightSummary {
             segment_error_px,
             lap_error_px,
             laps_completed,
+            phase_error_px,
             tracked_on_path: errors.len(),
             untracked,
             failures,
-            latent_final: flight.latents.last().map(|l| (l.mean, l.truth)),
-            latent_converged_s: convergence_s(&flight.latents[since..]),
-            latent_first_within_s: first_within_s(&flight.latents[since..]),
+            latent_last: flight.latents.last().copied(),
+            latent_converged_s: convergence_s(&l[since..], Dims::All),
+            latent_first_within_s: first_within_s(&l[since..], Dims::All),
             epochs,
             missed_deadlines: flight
                 .missed_by_process
@@ -436,23 +513,84 @@ impl FlightSummary {
         let segs: Vec<String> = self.segment_error_px.iter().map(|s| num(*s)).collect();
         let laps: Vec<String> = self.lap_error_px.iter().map(|s| num(*s)).collect();
         let fails: Vec<String> = self.failures.iter().map(|f| format!("\"{f}\"")).collect();
+        let epochs: Vec<String> = self.epochs.iter().map(EpochFigures::json).collect();
+        let phases: Vec<String> = self.phase_error_px.iter().map(|s| num(*s)).collect();
         format!(
-            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{}}}",
+            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"phase_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{},\"epochs\":[{}]}}",
             log.display().to_string(),
             self.ticks,
             num(self.tracking_error_px),
             segs.join(","),
             laps.join(","),
             self.laps_completed,
+            phases.join(","),
             fails.join(","),
-            num(self.latent_final.map(|l| f64::from(l.0))),
-            num(self.latent_final.and_then(|l| l.1).map(f64::from)),
+            num(self.latent_last.map(|l| f64::from(l.mean[0]))),
+            num(self.latent_last.and_then(|l| l.truth).map(|z| f64::from(z[0]))),
             num(self.latent_converged_s),
             num(self.latent_first_within_s),
             self.missed_deadlines,
             num(self.plan_ms.map(|p| p.0)),
             num(self.plan_ms.map(|p| p.1)),
+            epochs.join(","),
         )
+    }
+}
+
+impl EpochFigures {
+    /// The figures as one JSON object.
+    fn json(&self) -> String {
+        let num = |v: Option<f64>| v.map_or("null".to_owned(), |x| format!("{x:.4}"));
+        let dims = self.last.dims;
+        let list = |v: &[String]| format!("[{}]", v.join(","));
+        let latent = |z: &Latent| {
+            let each: Vec<String> = z[..dims].iter().map(|x| num(Some(f64::from(*x)))).collect();
+            list(&each)
+        };
+        let conv: Vec<String> = self.converged_dim_s[..dims]
+            .iter()
+            .map(|c| num(*c))
+            .collect();
+        format!(
+            "{{\"epoch\":{},\"duration_s\":{},\"truth\":{},\"last\":{},\"converged_s\":{},\"converged_dim_s\":{}}}",
+            self.epoch,
+            num(Some(self.duration_s)),
+            self.last.truth.map_or("null".to_owned(), |z| latent(&z)),
+            latent(&self.last.mean),
+            num(self.converged_s),
+            list(&conv),
+        )
+    }
+}
+
+impl fmt::Display for EpochFigures {
+    /// `14.8 s, truth 1.00, last -0.12, converged after 4.3 s`, with the time per dimension
+    /// for a latent of more than one.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let dims = self.last.dims;
+        let truth = self
+            .last
+            .truth
+            .map_or("-".to_owned(), |z| format_latent(&z, dims));
+        let conv = |c: Option<f64>| c.map_or("not".to_owned(), |s| format!("{s:.1} s"));
+        let all = match self.converged_s {
+            Some(s) => format!("converged after {s:.1} s"),
+            None => "not converged".to_owned(),
+        };
+        write!(
+            f,
+            "{:.1} s, truth {truth}, last {}, {all}",
+            self.duration_s,
+            format_latent(&self.last.mean, dims)
+        )?;
+        if dims > 1 && self.last.truth.is_some() {
+            let each: Vec<String> = self.converged_dim_s[..dims]
+                .iter()
+                .map(|c| conv(*c))
+                .collect();
+            write!(f, " (per dimension: {})", each.join(" / "))?;
+        }
+        Ok(())
     }
 }
 
@@ -489,6 +627,14 @@ impl fmt::Display for FlightSummary {
                         self.laps_completed
                     )?;
                 }
+                if self.phase_error_px.len() > 1 {
+                    let each: Vec<String> = self
+                        .phase_error_px
+                        .iter()
+                        .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
+                        .collect();
+                    writeln!(f, "per task phase:   {} px", each.join(" / "))?;
+                }
             }
             None => writeln!(
                 f,
@@ -501,9 +647,17 @@ impl fmt::Display for FlightSummary {
             let each: Vec<String> = self.failures.iter().map(|x| x.to_string()).collect();
             writeln!(f, "failures:         {}", each.join(", "))?;
         }
-        match self.latent_final {
-            Some((z, Some(t))) => writeln!(f, "latent:           {z:.2} at the end, truth {t:.2}")?,
-            Some((z, None)) => writeln!(f, "latent:           {z:.2} at the end")?,
+        match self.latent_last {
+            Some(l) => {
+                let z = format_latent(&l.mean, l.dims);
+                match l.truth {
+                    Some(t) => {
+                        let t = format_latent(&t, l.dims);
+                        writeln!(f, "latent:           {z} at the end, truth {t}")?
+                    }
+                    None => writeln!(f, "latent:           {z} at the end")?,
+                }
+            }
             None => writeln!(f, "latent:           - (no estimates)")?,
         }
         match self.latent_converged_s {
@@ -511,22 +665,14 @@ impl fmt::Display for FlightSummary {
                 f,
                 "latent converged: within {LATENT_TOLERANCE} of the truth after {s:.1} s"
             )?,
-            None if self.latent_final.is_some_and(|l| l.1.is_some()) => {
+            None if self.latent_last.is_some_and(|l| l.truth.is_some()) => {
                 writeln!(f, "latent converged: no")?
             }
             None => {}
         }
         if self.epochs.len() > 1 {
             for e in &self.epochs {
-                let truth = e.truth.map_or("-".to_owned(), |z| format!("{z:.2}"));
-                let conv = e.converged_s.map_or("not converged".to_owned(), |s| {
-                    format!("converged after {s:.1} s")
-                });
-                writeln!(
-                    f,
-                    "  task epoch {}:   {:.1} s, truth {truth}, last {:.2}, {conv}",
-                    e.epoch, e.duration_s, e.last
-                )?;
+                writeln!(f, "  task epoch {}:   {e}", e.epoch)?;
             }
         }
         write!(f, "missed deadlines: {}", self.missed_deadlines)?;
@@ -593,25 +739,37 @@ mod tests {
         for i in 16..19 {
             f.ticks.push(tick(i, i as u32, Some(6.0)));
         }
+        f.task_changes = vec![8];
         let (laps, completed) = f.laps();
         assert_eq!(laps, vec![Some(4.0), Some(2.0), Some(6.0)]);
         assert_eq!(completed, 2);
         let s = FlightSummary::of(&f);
         assert_eq!(s.lap_error_px.len(), 3);
+        // Cut at the task change of tick 8: 4 px before, (7 × 2 + 3 × 6) / 10 after.
+        assert_eq!(s.phase_error_px.len(), 2);
+        assert!((s.phase_error_px[0].unwrap() - 4.0).abs() < 1e-12);
+        assert!((s.phase_error_px[1].unwrap() - 3.2).abs() < 1e-12);
         assert!(s
             .to_json(Path::new("x"))
             .contains("\"lap_error_px\":[4.0000,2.0000,6.0000],\"laps_completed\":2"));
     }
 
+    /// An estimate at `t_s` of a 2-D latent whose truth is (1, -1).
+    fn point(t_s: f64, mean: [f32; 2]) -> LatentPoint {
+        LatentPoint {
+            step: (t_s * 4.0) as u64,
+            t_s,
+            dims: 2,
+            mean: [mean[0], mean[1], 0.0, 0.0],
+            sigma: [0.1; MAX_LATENT_DIMS],
+            truth: Some([1.0, -1.0, 0.0, 0.0]),
+            epoch: 0,
+        }
+    }
+
     #[test]
     fn the_first_entry_within_tolerance_comes_before_convergence_for_good() {
-        let p = |t_s: f64, mean: f32| LatentPoint {
-            t_s,
-            mean,
-            sigma: 0.1,
-            truth: Some(1.0),
-            epoch: 0,
-        };
+        let p = |t_s: f64, z: f32| point(t_s, [z, -1.0]);
         // In at 1 s, out again at 2 s, in for good from 3 s.
         let pts = [
             p(0.0, 0.0),
@@ -620,8 +778,38 @@ mod tests {
             p(3.0, 1.1),
             p(4.0, 1.0),
         ];
-        assert_eq!(first_within_s(&pts), Some(1.0));
-        assert_eq!(convergence_s(&pts), Some(3.0));
-        assert_eq!(first_within_s(&pts[..1]), None);
+        assert_eq!(first_within_s(&pts, Dims::All), Some(1.0));
+        assert_eq!(convergence_s(&pts, Dims::All), Some(3.0));
+        assert_eq!(first_within_s(&pts[..1], Dims::All), None);
+    }
+
+    #[test]
+    fn a_2d_latent_converges_when_every_dimension_has() {
+        // Dimension 0 in from 1 s, dimension 1 from 3 s.
+        let pts = [
+            point(0.0, [0.0, 0.0]),
+            point(1.0, [0.9, 0.0]),
+            point(2.0, [1.1, -0.5]),
+            point(3.0, [1.0, -0.9]),
+            point(4.0, [1.0, -1.0]),
+        ];
+        assert_eq!(convergence_s(&pts, Dims::One(0)), Some(1.0));
+        assert_eq!(convergence_s(&pts, Dims::One(1)), Some(3.0));
+        assert_eq!(convergence_s(&pts, Dims::All), Some(3.0));
+        let e = EpochFigures::of(&pts).unwrap();
+        assert_eq!(
+            e.to_string(),
+            "4.0 s, truth (1.00, -1.00), last (1.00, -1.00), converged after 3.0 s \
+             (per dimension: 1.0 s / 3.0 s)"
+        );
+        assert_eq!(
+            e.json(),
+            "{\"epoch\":0,\"duration_s\":4.0000,\"truth\":[1.0000,-1.0000],\"last\":[1.0000,-1.0000],\
+             \"converged_s\":3.0000,\"converged_dim_s\":[1.0000,3.0000]}"
+        );
+        // Leaving in one dimension is leaving.
+        let out = [point(0.0, [1.0, -1.0]), point(1.0, [1.0, -0.5])];
+        assert_eq!(convergence_s(&out, Dims::All), None);
+        assert_eq!(convergence_s(&out, Dims::One(0)), Some(0.0));
     }
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use plot::{Figure, Style, PALETTE};
 
-use crate::flight::{Flight, LATENT_TOLERANCE};
+use crate::flight::{Flight, LatentPoint, LATENT_TOLERANCE};
 
 /// Image height, to draw v upwards as the image shows it.
 const IMAGE_H_PX: f64 = 480.0;
@@ -48,47 +48,15 @@ pub fn write(flight: &Flight, dir: &Path, stem: &str) -> anyhow::Result<Vec<Path
         "path",
     )?;
 
-    let l = &flight.latents;
-    let line = |f: &dyn Fn(&crate::flight::LatentPoint) -> f64| -> Vec<(f64, f64)> {
-        l.iter().map(|p| (p.t_s, f(p))).collect()
-    };
-    let mut fig = Figure::new(720, 420, "latent z: estimate (mean, +/-1 sd) vs truth")
-        .labels("time since the first estimate (s)", "z")
-        .series(
-            "mean",
-            line(&|p| f64::from(p.mean)),
-            PALETTE[2],
-            Style::Line,
-        )
-        .series(
-            "mean+1 sd",
-            line(&|p| f64::from(p.mean + p.sigma)),
-            PALETTE[5],
-            Style::Line,
-        )
-        .series(
-            "mean-1 sd",
-            line(&|p| f64::from(p.mean - p.sigma)),
-            PALETTE[5],
-            Style::Line,
-        );
-    if l.iter().any(|p| p.truth.is_some()) {
-        let truth = |d: f32| {
-            line(&move |p: &crate::flight::LatentPoint| {
-                p.truth.map_or(f64::NAN, |z| f64::from(z + d))
-            })
+    let dims = flight.latents.last().map_or(1, |p| p.dims);
+    for d in 0..dims {
+        let name = if dims == 1 {
+            "latent".to_owned()
+        } else {
+            format!("latent-z{d}")
         };
-        fig = fig
-            .series("truth", truth(0.0), PALETTE[0], Style::Line)
-            .series(
-                &format!("truth +/-{LATENT_TOLERANCE}"),
-                truth(LATENT_TOLERANCE),
-                PALETTE[3],
-                Style::Points,
-            )
-            .series("", truth(-LATENT_TOLERANCE), PALETTE[3], Style::Points);
+        save(latent_figure(&flight.latents, d, dims), &name)?;
     }
-    save(fig, "latent")?;
 
     // Histogram of plan times as a step outline, 5 ms bins.
     let bin = 5.0;
@@ -110,4 +78,51 @@ pub fn write(flight: &Flight, dir: &Path, stem: &str) -> anyhow::Result<Vec<Path
         "plan-time",
     )?;
     Ok(out)
+}
+
+/// Dimension `d` of the latent estimate (mean, ±1 sd) against the truth over time.
+fn latent_figure(l: &[LatentPoint], d: usize, dims: usize) -> Figure {
+    let line = |f: &dyn Fn(&LatentPoint) -> f64| -> Vec<(f64, f64)> {
+        l.iter().map(|p| (p.t_s, f(p))).collect()
+    };
+    let title = if dims == 1 {
+        "latent z: estimate (mean, +/-1 sd) vs truth".to_owned()
+    } else {
+        format!("latent z{d} of {dims}: estimate (mean, +/-1 sd) vs truth")
+    };
+    let mut fig = Figure::new(720, 420, &title)
+        .labels("time since the first estimate (s)", &format!("z{d}"))
+        .series(
+            "mean",
+            line(&|p| f64::from(p.mean[d])),
+            PALETTE[2],
+            Style::Line,
+        )
+        .series(
+            "mean+1 sd",
+            line(&|p| f64::from(p.mean[d] + p.sigma[d])),
+            PALETTE[5],
+            Style::Line,
+        )
+        .series(
+            "mean-1 sd",
+            line(&|p| f64::from(p.mean[d] - p.sigma[d])),
+            PALETTE[5],
+            Style::Line,
+        );
+    if l.iter().any(|p| p.truth.is_some()) {
+        let truth = |off: f32| {
+            line(&move |p: &LatentPoint| p.truth.map_or(f64::NAN, |z| f64::from(z[d] + off)))
+        };
+        fig = fig
+            .series("truth", truth(0.0), PALETTE[0], Style::Line)
+            .series(
+                &format!("truth +/-{LATENT_TOLERANCE}"),
+                truth(LATENT_TOLERANCE),
+                PALETTE[3],
+                Style::Points,
+            )
+            .series("", truth(-LATENT_TOLERANCE), PALETTE[3], Style::Points);
+    }
+    fig
 }

@@ -14,6 +14,7 @@ use mbrl::planning::controllers::{
 };
 use mbrl::planning::cost::TrackingCost;
 use mbrl::planning::paths::{circle, figure8, hover, sine, square, Path, Point, DEFAULT_AREA};
+use mbrl::planning::probe::{Probe, ProbeConfig};
 use mbrl::planning::waypoints::WaypointFollower;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::lockstep::{await_step, Awaited};
@@ -75,6 +76,9 @@ pub struct PlannerConfig {
     /// The PID controller's gains (`controller = "pid"`).
     #[serde(default)]
     pub pid: PidGains,
+    /// The dither after each task change (`controller = "latent"`; off by default).
+    #[serde(default)]
+    pub probe: ProbeConfig,
 }
 
 fn d_pop() -> usize {
@@ -143,6 +147,9 @@ impl PlannerConfig {
                 "mpc_planner",
                 format!("horizon in 1..={MAX_HORIZON}, population and particles ≥ 1")
             ));
+        }
+        if let Err(e) = cfg.probe.check() {
+            bail!(mission.invalid("mpc_planner.probe", e));
         }
         let g = &cfg.pid;
         let mut gains = g.kp.iter().chain(&g.ki).chain(&g.kd);
@@ -228,6 +235,9 @@ fn controller(
         seed,
     );
     mpc.budget = budget;
+    if kind == ControllerKind::Latent && cfg.probe.duration_s > 0.0 {
+        mpc.probe = Some(Probe::new(cfg.probe, CONTROL_PERIOD_NS as f32 * 1e-9));
+    }
     Ok(Box::new(mpc))
 }
 
@@ -245,10 +255,16 @@ struct Planner<'a> {
     follower: Option<WaypointFollower>,
     goals: Vec<Point>,
     ports: Ports,
+    /// The task epoch of the last estimate (a new one starts the probe).
+    epoch: Option<u32>,
 }
 
 impl Planner<'_> {
     fn set_latent(&mut self, e: &LatentEstimate) {
+        if self.epoch != Some(e.task_epoch) {
+            self.epoch = Some(e.task_epoch);
+            self.ctl.task_changed();
+        }
         let d = usize::from(e.dims).min(4);
         self.ctl.set_latent(&Gaussian {
             mean: e.mean[..d].to_vec(),
@@ -381,6 +397,7 @@ pub fn run(cfg: &PlannerConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode
         follower: None,
         goals: vec![[0.0f32; 3]; cfg.horizon + 1],
         ports,
+        epoch: None,
     };
     let inputs = Inputs {
         observations: &observations,

@@ -60,8 +60,9 @@ pub struct CollectArgs {
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_values_t = [-1.0, 1.0])]
     pub labels: Vec<f32>,
     /// Which tasks: `lengths` (one dataset per `--lengths-m`, the mission's payload mass,
-    /// 1-D labels) or `family` (`--family-tasks` payloads drawn over 10–50 cm × 5–40 g,
-    /// one dataset each, 2-D labels: length and mass scaled to ±1).
+    /// 1-D labels), `family` (`--family-tasks` payloads drawn over 10–50 cm × 5–40 g,
+    /// one dataset each, 2-D labels: length and mass scaled to ±1) or `empty` (no payload,
+    /// 2-D label of 0 cm and 0 g on the family's scale).
     #[arg(long, value_enum, default_value_t = TaskSet::Lengths)]
     pub tasks: TaskSet,
     /// Payloads drawn from the family (`--tasks family`).
@@ -76,6 +77,9 @@ pub enum TaskSet {
     Lengths,
     /// Payloads drawn over the task family (`sim::TaskFamily`), 2-D labels.
     Family,
+    /// No payload, labelled as a 0 cm string with 0 g on the family's 2-D scale (outside
+    /// its ±1: a model that knows the family and the empty drone, for pickup and dropoff).
+    Empty,
 }
 
 /// One task to collect: a payload, its label, the dataset's name.
@@ -132,6 +136,18 @@ fn tasks(args: &CollectArgs, cfg: &SimWorldConfig, seed: u64) -> anyhow::Result<
                     label: family.label(t).to_vec(),
                 })
                 .collect())
+        }
+        TaskSet::Empty => {
+            let none = sim::Task {
+                string_length_m: 0.0,
+                payload_mass_kg: 0.0,
+            };
+            Ok(vec![CollectTask {
+                name: "empty".to_owned(),
+                length_m: 0.0,
+                mass_kg: 0.0,
+                label: sim::TaskFamily::default().label(&none).to_vec(),
+            }])
         }
     }
 }

@@ -519,3 +519,32 @@ fn collect_draws_the_task_family_with_two_dimensional_labels() {
         assert_eq!(q.min(3), i, "{lengths:?}");
     }
 }
+
+#[test]
+fn collect_empty_labels_the_drone_without_payload_on_the_familys_scale() {
+    let dir = TempDir::new("collect_empty").unwrap();
+    let out = dir.path().join("data");
+    let run = collect(dir.path(), &out, &["--tasks", "empty"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let (msgs, summary) = messages(&out.join("collect-empty-seed7.mcap"));
+    let d = &summary.metadata["dataset"];
+    assert_eq!(d["payload_mass_kg"].parse::<f64>().unwrap(), 0.0);
+    // 0 cm and 0 g on the scale that maps 10–50 cm and 5–40 g to ±1.
+    let label: Vec<f64> = d["latent"].split(',').map(|x| x.parse().unwrap()).collect();
+    assert!((label[0] + 1.5).abs() < 1e-6, "{label:?}");
+    assert!(
+        (label[1] + 1.0 + 2.0 * 0.005 / 0.035).abs() < 1e-6,
+        "{label:?}"
+    );
+    let truth = msgs
+        .iter()
+        .find(|(t, _)| t == SIM_GROUND_TRUTH.info.name)
+        .map(|(_, j)| serde_json::from_str::<serde_json::Value>(j).unwrap())
+        .unwrap();
+    assert_eq!(truth["payload_mass_kg"].as_f64().unwrap(), 0.0);
+    assert_eq!(truth["latent_dims"], 2);
+}

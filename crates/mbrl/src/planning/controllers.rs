@@ -15,6 +15,7 @@ use crate::planning::cost::TrackingCost;
 use crate::planning::model_objective::{ModelObjective, RolloutScratch};
 use crate::planning::objective::PlanOutcome;
 use crate::planning::paths::Point;
+use crate::planning::probe::Probe;
 
 /// Which controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -65,6 +66,8 @@ pub trait Controller {
     fn act(&mut self, observation: Option<Point>, goals: &[Point]) -> [f32; ACTION_DIM];
     /// The latent posterior to plan with (ignored by controllers without latent).
     fn set_latent(&mut self, _posterior: &Gaussian) {}
+    /// The task changed (a pickup, a dropoff, the flight's start): start the probe, if any.
+    fn task_changed(&mut self) {}
     /// Forgets the episode (history, warm start, integrators).
     fn reset(&mut self);
     /// The last plan's figures, for model-based controllers.
@@ -176,6 +179,8 @@ pub struct MpcController {
     path: Vec<Point>,
     /// Time budget per plan (the anytime deadline); `None`: all iterations.
     pub budget: Option<std::time::Duration>,
+    /// The dither after a task change, added to the command it records and returns.
+    pub probe: Option<Probe>,
 }
 
 impl MpcController {
@@ -215,6 +220,7 @@ impl MpcController {
             last_plan: None,
             path: Vec::with_capacity(16),
             budget: None,
+            probe: None,
         }
     }
 
@@ -262,6 +268,10 @@ impl Controller for MpcController {
         self.path.clear();
         self.path.extend_from_slice(objective.predict_path(s));
         self.last_action = [s[0], s[1], s[2]];
+        if let Some(p) = &mut self.probe {
+            // Recorded dithered: the history holds what was commanded.
+            p.apply(&mut self.last_action);
+        }
         self.cem.shift();
         self.last_plan = Some(outcome);
         self.last_action
@@ -270,6 +280,12 @@ impl Controller for MpcController {
     fn set_latent(&mut self, posterior: &Gaussian) {
         if self.kind == ControllerKind::Latent {
             self.latent = Some(posterior.clone());
+        }
+    }
+
+    fn task_changed(&mut self) {
+        if let Some(p) = &mut self.probe {
+            p.restart();
         }
     }
 

@@ -7,5 +7,6 @@ pub mod cost;
 pub mod model_objective;
 pub mod objective;
 pub mod paths;
+pub mod probe;
 pub mod random_shooting;
 pub mod waypoints;
