@@ -48,7 +48,7 @@ rmdir "$root/results/pickup-plots"
     echo
     echo "config/pickup.toml: circle without payload (z = −2), pickup of a 30 cm / 20 g payload"
     echo "at 10 s (z = +1), dropoff at 25 s (z = −2), 40 s in all; the estimator restarts at each"
-    echo "TaskEvent and leaves out the first 4 ticks after it. \`scripts/pickup.sh\`."
+    echo "TaskEvent and leaves out the first 12 ticks (3 s) after it. \`scripts/pickup.sh\`."
     echo
     echo '```'
     printf '%s\n' "$summary" | grep -v '^plot:' | sed "s|^$log:|$(basename "$log"):|"

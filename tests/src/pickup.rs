@@ -29,6 +29,11 @@ pub const EPISODES: u32 = 20;
 /// `ProbeConfig` defaults otherwise (0.2 sideways and up–down, a 1 s square wave).
 pub const PROBE: &str = "[mpc_planner.probe]\nduration_s = 3.0\n";
 
+/// The estimator's settle time of [`Variant::ShortSettle`]: 4 ticks (1 s) left out after
+/// each change, the default before this experiment (now 12: twice the velocity loop's
+/// integral time, `sim::PayloadDroneParams::integral_time_s`).
+pub const SHORT_SETTLE: &str = "settle_ticks = 4\n";
+
 /// How a flight is controlled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -41,13 +46,58 @@ pub enum Variant {
     PriorMean,
     /// MBRL with history, no latent.
     History,
+    /// The latent inferred with only the first 1 s after each change left out of the
+    /// window (the estimator's default is 3 s): whether the change's transient (the drone's
+    /// own loop taking up or shedding the weight, which no dataset shows) misleads the
+    /// inference.
+    ShortSettle,
+    /// An unstructured 2-D latent (means learned freely), inferred.
+    Unstructured,
+}
+
+/// The models a flight may fly, each trained per training seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// Structured 2-D latent (length, mass).
+    Structured,
+    /// Unstructured 2-D latent.
+    Unstructured,
+    /// No latent.
+    History,
+}
+
+impl ModelKind {
+    /// Every kind.
+    pub const ALL: [ModelKind; 3] = [
+        ModelKind::Structured,
+        ModelKind::Unstructured,
+        ModelKind::History,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            ModelKind::Structured => "latent-2d",
+            ModelKind::Unstructured => "unstructured-2d",
+            ModelKind::History => "history",
+        }
+    }
+
+    fn train_args(self) -> &'static [&'static str] {
+        match self {
+            ModelKind::Structured => &["--latent-dims", "2"],
+            ModelKind::Unstructured => &["--latent", "unstructured", "--latent-dims", "2"],
+            ModelKind::History => &["--latent", "none"],
+        }
+    }
 }
 
 impl Variant {
     /// Every variant, in the tables' order.
-    pub const ALL: [Variant; 4] = [
+    pub const ALL: [Variant; 6] = [
         Variant::Inferred,
         Variant::Probing,
+        Variant::ShortSettle,
+        Variant::Unstructured,
         Variant::PriorMean,
         Variant::History,
     ];
@@ -59,6 +109,8 @@ impl Variant {
             Variant::Probing => "probing",
             Variant::PriorMean => "prior_mean",
             Variant::History => "history",
+            Variant::ShortSettle => "short_settle",
+            Variant::Unstructured => "unstructured",
         }
     }
 
@@ -69,20 +121,35 @@ impl Variant {
             Variant::Probing => "inferred latent + probe",
             Variant::PriorMean => "latent at the prior mean",
             Variant::History => "MBRL with history",
+            Variant::ShortSettle => "inferred latent, 1 s settle",
+            Variant::Unstructured => "unstructured 2-D latent",
         }
     }
 
-    /// Whether it flies the model with latent (else the one without).
-    pub fn latent_model(self) -> bool {
-        self != Variant::History
+    /// The model it flies.
+    pub fn model(self) -> ModelKind {
+        match self {
+            Variant::History => ModelKind::History,
+            Variant::Unstructured => ModelKind::Unstructured,
+            _ => ModelKind::Structured,
+        }
+    }
+
+    /// Whether its latent is scored against the structured labels.
+    pub fn scores_latent(self) -> bool {
+        matches!(
+            self,
+            Variant::Inferred | Variant::Probing | Variant::ShortSettle
+        )
     }
 
     /// The mission patch of the variant with `model`, on flight seed `seed`.
     fn patch(self, model: &Path, seed: u64) -> String {
         let m = toml_path(model);
         let (controller, extra) = match self {
-            Variant::Inferred => ("latent", String::new()),
+            Variant::Inferred | Variant::Unstructured => ("latent", String::new()),
             Variant::Probing => ("latent", PROBE.to_owned()),
+            Variant::ShortSettle => ("latent", String::new()),
             Variant::PriorMean => ("known_latent", String::new()),
             Variant::History => ("history", String::new()),
         };
@@ -92,6 +159,9 @@ impl Variant {
         }
         let processes = if controller == "latent" {
             s += &format!("\n[latent_estimator]\nmodel = {m}\n");
+            if self == Variant::ShortSettle {
+                s += SHORT_SETTLE;
+            }
             r#"["logger", "latent_estimator", "mpc_planner", "sim_world"]"#
         } else {
             r#"["logger", "mpc_planner", "sim_world"]"#
@@ -209,34 +279,26 @@ fn ensure_data(plan: &PickupPlan, dir: &Path, seed: u64) -> Result<Vec<PathBuf>,
     Ok(sets)
 }
 
-fn model_path(dir: &Path, latent: bool, seed: u64) -> PathBuf {
-    let name = if latent { "latent-2d" } else { "history" };
-    dir.join(format!("models/{name}-seed{seed}.safetensors"))
+fn model_path(dir: &Path, kind: ModelKind, seed: u64) -> PathBuf {
+    dir.join(format!("models/{}-seed{seed}.safetensors", kind.name()))
 }
 
 /// The model (2-D structured latent, or none) of training seed `seed`, trained once.
 fn ensure_model(
     plan: &PickupPlan,
     dir: &Path,
-    latent: bool,
+    kind: ModelKind,
     seed: u64,
 ) -> Result<PathBuf, HarnessError> {
-    let path = model_path(dir, latent, seed);
+    let path = model_path(dir, kind, seed);
     if path.exists() {
         return Ok(path);
     }
     let sets = ensure_data(plan, dir, seed)?;
-    eprintln!(
-        "pickup: training {} seed {seed}",
-        if latent { "the 2-D latent" } else { "history" }
-    );
+    eprintln!("pickup: training {} seed {seed}", kind.name());
     let partial = path.with_extension("partial.safetensors");
     let mut cmd = Command::new(plan.bin.join("train"));
-    if latent {
-        cmd.args(["--latent-dims", "2"]);
-    } else {
-        cmd.args(["--latent", "none"]);
-    }
+    cmd.args(kind.train_args());
     for s in &sets {
         cmd.arg("--data").arg(s);
     }
@@ -282,7 +344,7 @@ fn fly(
     build: &str,
     &(variant, model_seed, flight_seed): &(Variant, u64, u64),
 ) -> Result<PickupRun, HarnessError> {
-    let model = model_path(dir, variant.latent_model(), model_seed);
+    let model = model_path(dir, variant.model(), model_seed);
     let patch = variant.patch(&model, flight_seed);
     let slug = format!("{}-m{model_seed}-s{flight_seed}", variant.name());
     let flown = fly_lockstep(
@@ -353,16 +415,16 @@ pub fn run(plan: &PickupPlan, stop: &AtomicBool) -> Result<Vec<PickupRun>, Harne
     for &seed in &plan.model_seeds {
         ensure_data(plan, &dir, seed)?;
     }
-    let trainings: Vec<(bool, u64)> = plan
+    let trainings: Vec<(ModelKind, u64)> = plan
         .model_seeds
         .iter()
-        .flat_map(|&s| [(true, s), (false, s)])
+        .flat_map(|&s| ModelKind::ALL.map(|k| (k, s)))
         .collect();
     pool(
         plan.workers,
         stop,
         &trainings,
-        |&(latent, s)| ensure_model(plan, &dir, latent, s),
+        |&(kind, s)| ensure_model(plan, &dir, kind, s),
         |_| Ok(()),
     )?;
     let total = todo.len();
@@ -415,6 +477,14 @@ mod tests {
             Some("/m/latent.safetensors")
         );
         assert!(t(Variant::Inferred)["mpc_planner"].get("probe").is_none());
+        let settled = t(Variant::ShortSettle);
+        assert_eq!(
+            settled["latent_estimator"]["settle_ticks"].as_integer(),
+            Some(4)
+        );
+        assert!(t(Variant::Inferred)["latent_estimator"]
+            .get("settle_ticks")
+            .is_none());
         let prior = t(Variant::PriorMean);
         assert_eq!(
             prior["mpc_planner"]["controller"].as_str(),

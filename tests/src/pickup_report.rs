@@ -154,6 +154,8 @@ fn ratio_table(out: &mut String, runs: &[PickupRun]) {
         (Variant::Inferred, Variant::History),
         (Variant::Inferred, Variant::PriorMean),
         (Variant::Probing, Variant::Inferred),
+        (Variant::ShortSettle, Variant::Inferred),
+        (Variant::Unstructured, Variant::Inferred),
         (Variant::PriorMean, Variant::History),
     ];
     for (a, b) in pairs {
@@ -178,7 +180,7 @@ fn convergence_table(out: &mut String, runs: &[PickupRun]) {
         DIMS.join(", "),
         DIMS.map(|d| format!("{d} alone")).join(" | ")
     );
-    for v in [Variant::Inferred, Variant::Probing] {
+    for v in Variant::ALL.into_iter().filter(|v| v.scores_latent()) {
         let rs: Vec<&PickupRun> = runs.iter().filter(|r| r.variant == v).collect();
         let epochs = rs.iter().map(|r| r.epochs.len()).max().unwrap_or(0);
         for e in 0..epochs {
@@ -235,8 +237,9 @@ fn fmt_vec(v: &[f64]) -> String {
 fn flights_table(out: &mut String, runs: &[PickupRun]) {
     let _ = writeln!(
         out,
-        "| controller | model | flight | {} px | whole px | converged per epoch (s) |\n|---|---|---|---|---|---|",
-        PHASES.join(" px | ")
+        "| controller | model | flight | {} px | whole px | converged per epoch (s) |\n|---|---|---|{}---|---|",
+        PHASES.join(" px | "),
+        "---|".repeat(PHASES.len())
     );
     let mut sorted: Vec<&PickupRun> = runs.iter().collect();
     sorted.sort_by_key(|r| {
@@ -246,8 +249,12 @@ fn flights_table(out: &mut String, runs: &[PickupRun]) {
     let px = |x: Option<f64>| x.map_or("–".to_owned(), |e| format!("{e:.1}"));
     for r in sorted {
         let phases: Vec<String> = (0..PHASES.len()).map(|p| px(error(r, Some(p)))).collect();
-        let conv: Vec<String> = r
-            .epochs
+        let scored = if r.variant.scores_latent() {
+            &r.epochs[..]
+        } else {
+            &[]
+        };
+        let conv: Vec<String> = scored
             .iter()
             .map(|e| {
                 e.converged_s

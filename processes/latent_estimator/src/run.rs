@@ -69,7 +69,10 @@ pub struct EstimatorConfig {
     pub budget_ms: u64,
     /// Ticks after a pickup or dropoff whose transitions are left out: the jolt of the
     /// change itself (the drone's velocity loop catching the new weight) is not the new
-    /// task's dynamics.
+    /// task's dynamics, and no dataset shows it. Default 12 (3 s, twice the velocity
+    /// loop's integral time, `sim::PayloadDroneParams::integral_time_s`): with 4, the
+    /// transient pulled the carry's estimate away on the realistic rig
+    /// (`results/pickup-realistic.md`).
     #[serde(default = "default_settle_ticks")]
     pub settle_ticks: u64,
 }
@@ -108,7 +111,7 @@ fn default_budget_ms() -> u64 {
     60
 }
 fn default_settle_ticks() -> u64 {
-    4
+    12
 }
 
 impl EstimatorConfig {
