@@ -255,19 +255,42 @@ fn a_blob_lost_for_3_s_means_hover_and_no_latent_update_then_recovery() {
         assert_eq!(e["mean"], before["mean"], "tick {k}");
         assert_eq!(e["sigma"], before["sigma"], "tick {k}");
     }
+    // The path's clock stops while the planner hovers blind: every lost tick keeps the
+    // waypoint of the tick before the outage, and the path resumes from it.
+    let goal = by_step("latent_flight/waypoints");
+    let index = |k: u64| goal[&k]["index"].as_u64().unwrap();
+    let (first, last) = (*lost.iter().min().unwrap(), *lost.iter().max().unwrap());
+    for &k in &lost {
+        assert_eq!(
+            index(k),
+            index(first - 1),
+            "tick {k}: the path moved on while blind"
+        );
+    }
+    assert!(
+        index(last + 3) <= index(first - 1) + 3,
+        "the path jumped ahead"
+    );
     // Recovery: planned commands and inference again once the blob is back, and the payload
     // back near its waypoints by the end.
-    let back = lost.iter().max().unwrap() + 3;
+    let back = last + 3;
     assert!((back..back + 8).all(|k| cmd[&k]["source"] == 0));
     assert!((back..back + 8).all(|k| est[&k]["inference_steps"].as_u64().unwrap() > 0));
-    let goal = by_step("latent_flight/waypoints");
+    let error = |k: u64| {
+        let (o, w) = (&obs[&k], &goal[&k]);
+        (o["u_px"].as_f64().unwrap() - w["u_px"][0].as_f64().unwrap())
+            .hypot(o["v_px"].as_f64().unwrap() - w["v_px"][0].as_f64().unwrap())
+    };
+    // Back on the path within 3 s of the outage's end (the chaos issue's bound): the last
+    // four ticks of those 3 s under 15 px.
+    let after: Vec<f64> = (last + 1..last + 13).map(error).collect();
+    assert!(
+        after[8..].iter().all(|e| *e < 15.0),
+        "tracking error per tick after the outage {after:.1?}"
+    );
     let errors: Vec<f64> = (56..64)
         .filter(|k| obs[k]["track_state"] == 2)
-        .map(|k| {
-            let (o, w) = (&obs[&k], &goal[&k]);
-            (o["u_px"].as_f64().unwrap() - w["u_px"][0].as_f64().unwrap())
-                .hypot(o["v_px"].as_f64().unwrap() - w["v_px"][0].as_f64().unwrap())
-        })
+        .map(error)
         .collect();
     assert!(errors.len() >= 6);
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;

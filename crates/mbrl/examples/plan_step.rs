@@ -116,7 +116,7 @@ fn run(model: &ProbabilisticEnsemble, p: &Preset) -> (f64, f64, f64) {
             action,
             [c[0] + 0.01 * action[0], c[1] - 0.01 * action[2], c[2]],
         );
-        follower.tick(None);
+        follower.tick(Some(history.current()));
     }
     ms.sort_by(f64::total_cmp);
     let flops_per_row = model.net.shape().flops_per_row() as f64;

@@ -58,7 +58,7 @@ fn the_paths_have_the_method_s_shapes_and_sizes() {
 }
 
 #[test]
-fn waypoints_wait_for_the_first_then_advance_one_per_tick() {
+fn waypoints_wait_for_the_first_then_advance_one_per_seen_tick() {
     let mut w = WaypointFollower::new(circle(50, DEFAULT_AREA), 0.03);
     let first = w.path().points[0];
     let mut goals: [Point; 3] = [[0.0; 3]; 3];
@@ -79,16 +79,22 @@ fn waypoints_wait_for_the_first_then_advance_one_per_tick() {
         goals,
         [w.path().points[1], w.path().points[2], w.path().points[3]]
     );
-    // A closed path wraps around; an open one stops at its end.
-    for _ in 0..60 {
+    // Blind ticks (the planner hovers) stop the path's clock; it resumes where it was.
+    for _ in 0..8 {
         w.tick(None);
+    }
+    assert_eq!(w.index(), 1);
+    // A closed path wraps around; an open one stops at its end.
+    let seen = Some([0.5, 0.5, DEFAULT_AREA]);
+    for _ in 0..60 {
+        w.tick(seen);
     }
     w.goals(&mut goals);
     assert_eq!(goals[0], w.path().points[61 % 50]);
     let mut o = WaypointFollower::new(sine(5, DEFAULT_AREA), 1.0);
     o.tick(Some([0.2, 0.5, DEFAULT_AREA]));
     for _ in 0..10 {
-        o.tick(None);
+        o.tick(seen);
     }
     assert!(o.finished());
     o.goals(&mut goals);

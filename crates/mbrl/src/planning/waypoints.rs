@@ -1,6 +1,8 @@
 //! [`WaypointFollower`]: the method's waypoint logic — wait until the first waypoint is
-//! reached within a tolerance, then advance one waypoint per tick; the planner's goals are the
-//! current waypoint and the next H.
+//! reached within a tolerance, then advance one waypoint per tick in which the payload is
+//! seen; the planner's goals are the current waypoint and the next H. A blind tick (the
+//! planner hovers) stops the path's clock, so that after an outage the path resumes where
+//! the payload was left, not seconds ahead of it.
 
 use crate::planning::paths::{Path, Point};
 
@@ -54,12 +56,15 @@ impl WaypointFollower {
         }
     }
 
-    /// Moves on one tick given the latest observation (`None`: not tracked, no progress
-    /// before the start).
+    /// Moves on one tick given the latest observation (`None`: not tracked — the path
+    /// holds, before the start and after it).
     pub fn tick(&mut self, observed: Option<Point>) {
+        let Some(o) = observed else {
+            return;
+        };
         if self.started {
             self.index += 1;
-        } else if let Some(o) = observed {
+        } else {
             let first = self.point(0);
             let d = ((o[0] - first[0]).powi(2) + (o[1] - first[1]).powi(2)).sqrt();
             self.started = d <= self.tolerance;
