@@ -181,7 +181,8 @@ pub fn run(
         tracing::warn!("final health report: {e}");
     }
     drain_all(&mut log);
-    let path = log.path().to_path_buf();
+    // The writer still names the file it created; it was renamed since.
+    let path = output.to_path_buf();
     let messages = log.finish()?;
     tracing::info!(path = %path.display(), messages, lost, "log finished");
     println!("log: {}", path.display());

@@ -70,6 +70,7 @@ fn the_log_read_back_holds_exactly_what_was_published() {
     let domain = harness::DomainGuard::new("logger");
     let prefix = domain.prefix().to_owned();
     let (mut logger, output) = start_logger(tmp.path(), &prefix, 1.0);
+    let stdout = logger.stdout_lines().unwrap();
     publish(&prefix, 1000);
     std::thread::sleep(Duration::from_millis(300));
     logger.signal(libc::SIGINT);
@@ -77,6 +78,12 @@ fn the_log_read_back_holds_exactly_what_was_published() {
         .wait_timeout(Duration::from_secs(5))
         .expect("logger did not stop");
     assert!(status.success(), "{status:?}");
+    // It names the file as it is on disk (renamed from `.part` once every topic was heard).
+    let said: Vec<String> = stdout.map(Result::unwrap).collect();
+    assert!(
+        said.contains(&format!("log: {}", output.display())),
+        "{said:?}"
+    );
 
     let mut steps = Vec::new();
     let mut logger_dropped = None;
