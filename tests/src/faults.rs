@@ -94,8 +94,9 @@ impl Scenario {
 }
 
 /// The processes of the real-drone path, in start order (the logger first).
-pub const PROCESSES: [&str; 6] = [
+pub const PROCESSES: [&str; 7] = [
     "logger",
+    "watchdog",
     "sim_world",
     "camera_tracker",
     "latent_estimator",
@@ -127,7 +128,11 @@ pub fn matrix() -> Vec<Scenario> {
             ),
             "tello_link" => (
                 "the drone flies its last rc (a Tello holds it); the restarted link takes over (no take-off)",
-                "the drone flies its last rc for 2 s; then the link resumes",
+                "the watchdog kills the silent link (0.5 s), restarted with --take-over: hover ≤ 1 s, the plan flown again ≤ 2 s",
+            ),
+            "watchdog" => (
+                "flight unaffected (nothing hangs meanwhile)",
+                "flight unaffected",
             ),
             _ => (
                 "hover ≤ 0.5 s after the command stream stops; recovery ≤ 2 s after the restart",
@@ -392,6 +397,7 @@ pub fn run(
     let mut logger_down: Option<(u64, u64)> = None;
     let faulted = scenario.process();
     let watch_ns = (scenario.watch_after_s * 1e9) as u64;
+    let mut link_restarted = false;
     loop {
         let _ = truth.wait_wakeup(Duration::from_millis(5));
         let _ = truth.drain(|t| {
@@ -418,6 +424,7 @@ pub fn run(
             ));
         });
         run.reap();
+        restart_dead_link(&mut run, scenario, &mut link_restarted)?;
         let now = runtime::monotonic_ns();
         let Some(origin) = origin_ns else {
             if started.elapsed() > Duration::from_secs(30) {
@@ -629,6 +636,7 @@ pub fn run(
             || l.text.contains("datagrams received")
             || l.text.contains("landed")
             || l.text.contains("taking over")
+            || l.text.starts_with("watchdog:")
     });
     drop((truth, commands, bus));
     drop(run);
@@ -647,6 +655,37 @@ pub fn run(
         notes,
         work_dir: work_dir.to_path_buf(),
     })
+}
+
+/// As launch.sh does: a tello_link that died (not of this scenario's own kill, not after a
+/// clean exit) is restarted at once with `--take-over`, once.
+fn restart_dead_link(
+    run: &mut ProcessSet,
+    scenario: &Scenario,
+    restarted: &mut bool,
+) -> Result<(), HarnessError> {
+    let killed_here = matches!(
+        scenario.fault,
+        Fault::Kill {
+            process: "tello_link",
+            ..
+        }
+    );
+    if *restarted || killed_here || run.live("tello_link").is_some() {
+        return Ok(());
+    }
+    let died = run.procs.iter().any(|p| {
+        p.name == "tello_link"
+            && p.exited
+                .as_ref()
+                .is_some_and(|(_, how)| !how.contains("exit status: 0"))
+    });
+    if died {
+        run.spawn_with("tello_link", &["--take-over"])
+            .map_err(|e| err("tello_link", e))?;
+        *restarted = true;
+    }
+    Ok(())
 }
 
 /// The matrix as a markdown table.

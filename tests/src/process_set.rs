@@ -64,6 +64,12 @@ impl ProcessSet {
 
     /// Starts an instance of `name` (a logger writes `run-N.mcap` in the set's directory).
     pub fn spawn(&mut self, name: &str) -> std::io::Result<()> {
+        self.spawn_with(name, &[])
+    }
+
+    /// [`ProcessSet::spawn`] with `args` after the set's own (`--take-over` for a link
+    /// restarted as launch.sh restarts it).
+    pub fn spawn_with(&mut self, name: &str, args: &[&str]) -> std::io::Result<()> {
         let mut cmd = Command::new(self.bin.join(name));
         // A group of its own: a Ctrl-C at the terminal reaches the driver, which stops its
         // flights in order, not every process at once.
@@ -72,7 +78,8 @@ impl ProcessSet {
             .arg(&self.mission)
             .arg("--prefix")
             .arg(&self.prefix)
-            .args(&self.extra);
+            .args(&self.extra)
+            .args(args);
         if name == "logger" {
             let log = self.dir.join(format!("run-{}.mcap", self.logs.len() + 1));
             cmd.arg("--output").arg(&log);

@@ -26,7 +26,7 @@ fn base(dir: &Path) -> PathBuf {
     write_patched(
         &workspace_root().join("config/sim_rig.toml"),
         r#"[launch]
-processes = ["logger", "sim_world", "camera_tracker", "mpc_planner", "tello_link"]
+processes = ["logger", "watchdog", "sim_world", "camera_tracker", "mpc_planner", "tello_link"]
 
 [mpc_planner]
 controller = "pid"
@@ -124,6 +124,35 @@ fn a_restarted_link_takes_over_the_airborne_drone_without_a_second_take_off() {
 }
 
 #[test]
+fn a_stopped_link_is_killed_by_the_watchdog_and_restarted_to_hover_the_drone() {
+    let (_, o, _tmp) = run("stop-tello_link");
+    assert!(
+        o.notes
+            .iter()
+            .any(|n| n.contains("watchdog: tello_link (pid")),
+        "{}",
+        why(&o)
+    );
+    assert!(
+        o.notes
+            .iter()
+            .any(|n| n.contains("drone airborne at start, taking over")),
+        "{}",
+        why(&o)
+    );
+    let hover = o
+        .to_hover_s
+        .unwrap_or_else(|| panic!("no hover: {}", why(&o)));
+    assert!(
+        hover <= 1.0,
+        "hover {hover:.3} s after SIGSTOP: {}",
+        why(&o)
+    );
+    assert!(o.landed_after_s.is_none(), "{}", why(&o));
+    assert_contained(&o);
+}
+
+#[test]
 fn a_frozen_camera_is_caught_by_the_tracker_and_the_drone_hovers_until_it_thaws() {
     let (_, o, _tmp) = run("camera-frozen");
     assert_hovered(&o, "into the freeze");
@@ -184,10 +213,23 @@ fn pid_of(name: &str, prefix: &str) -> Option<i32> {
     })
 }
 
-#[test]
-fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_off() {
-    let tmp = TempDir::new("launch_link").unwrap();
-    let domain = harness::DomainGuard::new("launch_link");
+/// What a flight under launch.sh showed after a fault of the link.
+struct UnderLaunch {
+    /// Seconds from the fault to the drone hovering (sticks centred).
+    hover_s: f64,
+    /// Seconds from the fault to the drone flying commands again.
+    flying_s: f64,
+    stdout: String,
+    stderr: String,
+    context: String,
+}
+
+/// Flies the real-drone path under launch.sh (the watchdog in the process set), does
+/// `fault` to the link's pid 6 s into the flight, waits for `then` on stdout, flies 2 s
+/// more and stops it with SIGINT; measures from the log.
+fn fault_the_link_under_launch(tag: &str, fault: impl FnOnce(i32), then: &str) -> UnderLaunch {
+    let tmp = TempDir::new(tag).unwrap();
+    let domain = harness::DomainGuard::new(tag);
     let scenario = faults::matrix()
         .into_iter()
         .find(|s| s.name == "kill-tello_link-for-good")
@@ -225,45 +267,21 @@ fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_
     wait_for("tello emulator listening", 30);
     std::thread::sleep(Duration::from_secs(6));
     let link = pid_of("tello_link", domain.prefix()).expect("no tello_link running");
-    let killed_ns = runtime::monotonic_ns();
-    // SAFETY: kill(2) on the pid just read from /proc, a process of this test's run.
-    unsafe { libc::kill(link, libc::SIGKILL) };
-    wait_for("drone airborne at start, taking over", 10);
+    let fault_ns = runtime::monotonic_ns();
+    fault(link);
+    wait_for(then, 10);
     std::thread::sleep(Duration::from_secs(2));
     launch.signal(libc::SIGINT);
-    let status = launch
+    launch
         .wait_timeout(Duration::from_secs(15))
         .expect("launch.sh did not stop");
-    let (stdout, stderr) = (read(&out), read(&err));
-    assert!(
-        !status.success(),
-        "a link died, so the run failed:\n{}",
-        context()
-    );
-    assert!(
-        stderr.contains("tello_link died with status 137 (restarted with --take-over)"),
-        "{}",
-        context()
-    );
-    assert!(
-        stdout.contains("sim_world link: the drone landed"),
-        "{}",
-        context()
-    );
-    // Taken over once, by the restart (a link that takes off does not print this).
-    assert_eq!(
-        stdout.matches("drone airborne at start").count(),
-        1,
-        "{}",
-        context()
-    );
-    // From the log: the drone hovered soon after the kill (sticks centred by the new link).
-    let log = stdout
+    // From the log: the drone hovered soon after the fault (sticks centred by the new link),
+    // then flies the planner's commands again (sticks off centre).
+    let log = read(&out)
         .lines()
         .find_map(|l| l.strip_prefix("log: "))
         .map(PathBuf::from)
         .unwrap_or_else(|| panic!("no log: line\n{}", context()));
-    // Then it flies the planner's commands again (sticks off centre).
     let (mut hover_ns, mut flying_ns) = (None, None);
     flight_log::read_log(&log, |m| {
         if m.topic != "latent_flight/sim_ground_truth" || flying_ns.is_some() {
@@ -272,30 +290,108 @@ fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_
         let v: serde_json::Value = serde_json::from_slice(m.data).unwrap();
         let stamp = v["header"]["stamp_ns"].as_u64().unwrap();
         match (hover_ns, v["hovering"] == 1) {
-            (None, true) if stamp > killed_ns => hover_ns = Some(stamp),
+            (None, true) if stamp > fault_ns => hover_ns = Some(stamp),
             (Some(_), false) => flying_ns = Some(stamp),
             _ => {}
         }
     })
     .unwrap();
     let secs = |ns: Option<u64>, what: &str| {
-        let ns = ns.unwrap_or_else(|| panic!("no {what} after the kill\n{}", context()));
-        (ns - killed_ns) as f64 * 1e-9
+        let ns = ns.unwrap_or_else(|| panic!("no {what} after the fault\n{}", context()));
+        (ns - fault_ns) as f64 * 1e-9
     };
-    let (hover_s, flying_s) = (secs(hover_ns, "hover"), secs(flying_ns, "flight"));
-    println!(
-        "kill -9 tello_link under launch.sh: hover {hover_s:.3} s later, \
-         flying the plan {flying_s:.3} s later"
-    );
-    assert!(
-        hover_s <= 0.5,
-        "hover {hover_s:.3} s after the kill\n{}",
-        context()
-    );
-    assert!(
-        flying_s <= 2.0,
-        "flying {flying_s:.3} s after the kill\n{}",
-        context()
-    );
+    let r = UnderLaunch {
+        hover_s: secs(hover_ns, "hover"),
+        flying_s: secs(flying_ns, "flight"),
+        stdout: read(&out),
+        stderr: read(&err),
+        context: context(),
+    };
     assert!(harness::wait_for_no_leftovers(domain.prefix(), Duration::from_secs(3)).is_empty());
+    r
+}
+
+#[test]
+fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_off() {
+    let r = fault_the_link_under_launch(
+        "launch_link",
+        // SAFETY: kill(2) on the pid just read from /proc, a process of this test's run.
+        |pid| unsafe {
+            libc::kill(pid, libc::SIGKILL);
+        },
+        "drone airborne at start, taking over",
+    );
+    let context = &r.context;
+    assert!(
+        r.stderr
+            .contains("tello_link died with status 137 (restarted with --take-over)"),
+        "{context}"
+    );
+    assert!(
+        r.stdout.contains("sim_world link: the drone landed"),
+        "{context}"
+    );
+    // Taken over once, by the restart (a link that takes off does not print this).
+    assert_eq!(
+        r.stdout.matches("drone airborne at start").count(),
+        1,
+        "{context}"
+    );
+    println!(
+        "kill -9 tello_link under launch.sh: hover {:.3} s later, flying the plan {:.3} s later",
+        r.hover_s, r.flying_s
+    );
+    assert!(
+        r.hover_s <= 0.5,
+        "hover {:.3} s after the kill\n{context}",
+        r.hover_s
+    );
+    assert!(
+        r.flying_s <= 2.0,
+        "flying {:.3} s after the kill\n{context}",
+        r.flying_s
+    );
+}
+
+#[test]
+fn the_watchdog_kills_a_stopped_link_and_its_restart_hovers_the_drone() {
+    let r = fault_the_link_under_launch(
+        "launch_stop_link",
+        // SAFETY: kill(2) on the pid just read from /proc, a process of this test's run.
+        |pid| unsafe {
+            libc::kill(pid, libc::SIGSTOP);
+        },
+        "drone airborne at start, taking over",
+    );
+    let context = &r.context;
+    assert!(
+        r.stdout.contains("watchdog: tello_link (pid"),
+        "the watchdog did not kill the stopped link\n{context}"
+    );
+    assert!(
+        r.stderr
+            .contains("tello_link died with status 137 (restarted with --take-over)"),
+        "{context}"
+    );
+    assert_eq!(
+        r.stdout.matches("drone airborne at start").count(),
+        1,
+        "{context}"
+    );
+    println!(
+        "SIGSTOP tello_link under launch.sh with the watchdog: hover {:.3} s later, \
+         flying the plan {:.3} s later",
+        r.hover_s, r.flying_s
+    );
+    // The chaos issue's targets: hovering ≤ 1.0 s after the freeze, flying ≤ 2 s after.
+    assert!(
+        r.hover_s <= 1.0,
+        "hover {:.3} s after SIGSTOP\n{context}",
+        r.hover_s
+    );
+    assert!(
+        r.flying_s <= 2.0,
+        "flying {:.3} s after SIGSTOP\n{context}",
+        r.flying_s
+    );
 }

@@ -20,6 +20,7 @@ pub const MISSION_SECTIONS: &[&str] = &[
     "tello_link",
     "latent_estimator",
     "mpc_planner",
+    "watchdog",
 ];
 
 /// Loading or validating configuration failed.

@@ -1,4 +1,5 @@
-//! [`HealthReporter`]: publishes a process's [`Health`] about once a second.
+//! [`HealthReporter`]: publishes a process's [`Health`] about once a second (or at the
+//! period it is given: the heartbeat a watchdog needs to notice a hung process quickly).
 
 use shared_types::topics::HEALTH;
 use shared_types::{Health, ProcessState, Text32};
@@ -19,16 +20,24 @@ pub struct HealthReporter {
     process: Text32,
     pid: u32,
     last_report_ns: Option<u64>,
+    period_ns: u64,
 }
 
 impl HealthReporter {
-    /// A reporter for process `name` on `bus`.
+    /// A reporter for process `name` on `bus`, every [`HEALTH_PERIOD_NS`].
     pub fn new(bus: &Bus, name: &str) -> Result<Self, BusError> {
+        Self::with_period(bus, name, HEALTH_PERIOD_NS)
+    }
+
+    /// A reporter that reports every `period_ns` (at most as often as the process's loop
+    /// calls [`HealthReporter::maybe_report`]).
+    pub fn with_period(bus: &Bus, name: &str, period_ns: u64) -> Result<Self, BusError> {
         Ok(Self {
             publisher: bus.publisher(HEALTH)?,
             process: Text32::new(name),
             pid: std::process::id(),
             last_report_ns: None,
+            period_ns,
         })
     }
 
@@ -47,7 +56,7 @@ impl HealthReporter {
         let now = monotonic_ns();
         if self
             .last_report_ns
-            .is_some_and(|t| now.saturating_sub(t) < HEALTH_PERIOD_NS)
+            .is_some_and(|t| now.saturating_sub(t) < self.period_ns)
         {
             return Ok(false);
         }

@@ -397,6 +397,10 @@ fn realtime(
                     }
                 })?;
                 if wake != Wake::Data(0) {
+                    // No command (the planner is late or gone): still the heartbeat the
+                    // watchdog listens for.
+                    let state = stats.state();
+                    health.maybe_report(stats, state, k)?;
                     return Ok(());
                 }
                 let mut newest = None;

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use runtime::{CommandWatchdog, HealthReporter, LoopStats, ProcessContext};
 use shared_types::topics::{DRONE_TELEMETRY, VELOCITY_COMMAND};
-use shared_types::{FlightState, LinkState, ProcessState};
+use shared_types::{FlightState, LinkState, ProcessState, CONTROL_PERIOD_NS};
 use tello_protocol::{Command, Event, Query, Reply, TelloClient, TelloState};
 
 use crate::config::LinkConfig;
@@ -156,7 +156,9 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
     }
     let commands = bus.subscriber(VELOCITY_COMMAND, 16)?;
     let mut telemetry = bus.publisher(DRONE_TELEMETRY)?;
-    let mut health = HealthReporter::new(bus, "tello_link")?;
+    // Every control period: the watchdog takes a link silent for two as hung (a stopped
+    // link leaves the drone flying its last rc).
+    let mut health = HealthReporter::with_period(bus, "tello_link", CONTROL_PERIOD_NS)?;
     let mut stats = LoopStats::default();
     health.report(&mut stats, ProcessState::Starting, 0)?;
     println!("state on {}", client.state_addr()?);
@@ -334,7 +336,9 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
         health.maybe_report(&mut stats, state, now_ns / period_ns)?;
     }
 
-    // Shutdown: stop, then land (retried: a lost `land` must not leave the drone up).
+    // Shutdown: stop, then land (retried: a lost `land` must not leave the drone up). Said
+    // first, so that the watchdog does not take the landing's wait for a hang.
+    let _ = health.report(&mut stats, ProcessState::Stopping, 0);
     if matches!(flight, FlightState::Flying | FlightState::Landing) {
         land(&mut client, &mut events)?;
         counters.landed.get_or_insert("shutdown");
