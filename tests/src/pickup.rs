@@ -1,9 +1,9 @@
-//! Pickup → carry → dropoff on the realistic rig with the 2-D structured latent (issue 15,
-//! items 8 and 5): `config/pickup-realistic.toml` flown by N latent models and N MBRL-with-
-//! history models (each training seed on the task family's data of its own seed plus the
-//! drone without payload), each on paired flight seeds, with the latent inferred, inferred
-//! with the probe after each task change, and at its prior mean. The runs file resumes as
-//! Table 1's does; [`crate::pickup_report`] makes the tables.
+//! Pickup → carry → dropoff on the realistic rig with the 2-D latent (issue 15, items 8, 5
+//! and 3): `config/pickup-realistic.toml` flown by N models of each kind — structured 2-D
+//! latent, unstructured 2-D latent, MBRL with history — each training seed on the task
+//! family's data of its own seed plus the drone without payload, every controller
+//! ([`Variant`]) on the same flight seeds. The runs file resumes as Table 1's does;
+//! [`crate::pickup_report`] makes the tables.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
