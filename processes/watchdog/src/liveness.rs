@@ -15,8 +15,10 @@ use serde::Deserialize;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WatchdogConfig {
-    /// Seconds of silence after which a process not named in `silent_s` counts as hung:
-    /// three of the 1 s Health periods (`runtime::HEALTH_PERIOD_NS`).
+    /// Seconds of silence after which a process not named in `silent_s` counts as hung: 5,
+    /// a 1 s Health period (`runtime::HEALTH_PERIOD_NS`) more than the stalls the other
+    /// failsafes ride out (a planner stopped for 2 s: the link hovers; for 3 s: it lands
+    /// the drone), so the watchdog never ends a run they would have saved.
     pub default_silent_s: f64,
     /// The bound per process name. Default: `tello_link` 0.5 s, two of its heartbeats (it
     /// reports every control period; a stopped link leaves the drone flying its last rc, so
@@ -29,7 +31,7 @@ pub struct WatchdogConfig {
 impl Default for WatchdogConfig {
     fn default() -> Self {
         Self {
-            default_silent_s: 3.0,
+            default_silent_s: 5.0,
             silent_s: BTreeMap::from([("tello_link".to_owned(), 0.5)]),
             poll_s: 0.05,
         }
@@ -169,14 +171,14 @@ mod tests {
         assert_eq!((s[0].process.as_str(), s[0].pid), ("tello_link", 10));
         assert!((s[0].silent_s - 0.501).abs() < 1e-9);
         assert!(silent(&mut l, 2000 * MS).is_empty(), "reported once");
-        // The planner: the default 3 s.
-        assert!(silent(&mut l, 3000 * MS).is_empty());
-        let s = silent(&mut l, 3001 * MS);
+        // The planner: the default 5 s.
+        assert!(silent(&mut l, 5000 * MS).is_empty());
+        let s = silent(&mut l, 5001 * MS);
         assert_eq!(s.len(), 1);
         assert_eq!(s[0].process, "mpc_planner");
         assert_eq!(l.watched(), 0);
         // A restart reports under a new pid and is watched again.
-        l.heard("tello_link", 20, true, 4000 * MS);
+        l.heard("tello_link", 20, true, 6000 * MS);
         assert_eq!(l.watched(), 1);
     }
 
