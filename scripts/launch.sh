@@ -203,8 +203,13 @@ start_s=$SECONDS
 now; start_ms=$now_ms
 while [ "$stopping" = 0 ]; do
     alive "$logger_pid" || break
-    restart_dead_link && continue
-    [ "${#pids[@]}" -gt 1 ] && ! all_others_alive && break
+    # A death seen here is a reaped one (kill -0 is true for a zombie not yet reaped): a
+    # dead link is restarted, any other death ends the run. (Checking the link first and
+    # the others after raced with bash reaping it in between, and ended the run.)
+    if [ "${#pids[@]}" -gt 1 ] && ! all_others_alive; then
+        restart_dead_link && continue
+        break
+    fi
     now
     if [ -n "$deadline_ms" ] && [ $(( now_ms - start_ms )) -ge "$deadline_ms" ]; then
         break

@@ -22,6 +22,9 @@ pub use writer::{ChannelId, LogWriter, RunMetadata, POINT2_SCHEMA};
 
 /// Name of the metadata record that describes the run.
 pub const RUN_METADATA: &str = "run";
+/// Name of the metadata record the logger writes last: per topic, the messages it never
+/// received (each publisher's gaps in `Header::seq`, counted from 0), and `total`.
+pub const LOSS_METADATA: &str = "loss";
 
 /// mcap schema name of a wire type: `latent_flight::PayloadObservation::v1` becomes
 /// `latent_flight.PayloadObservation` (dotted, as Foxglove expects; the version stays in the

@@ -199,6 +199,23 @@ impl fmt::Display for LogSummary {
                 )
             }
         )?;
+        match self.metadata.get(crate::LOSS_METADATA) {
+            Some(loss) => {
+                let each: Vec<String> = loss
+                    .iter()
+                    .filter(|(k, v)| *k != "total" && *v != "0")
+                    .map(|(k, v)| format!("{k} {v}"))
+                    .collect();
+                let total = loss.get("total").map_or("?", String::as_str);
+                let detail = if each.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", each.join(", "))
+                };
+                writeln!(f, "lost:     {total} messages never received{detail}")?;
+            }
+            None => writeln!(f, "lost:     unknown (the logger did not finish the file)")?,
+        }
         writeln!(f, "channels:")?;
         let width = self
             .channels
@@ -216,6 +233,9 @@ impl fmt::Display for LogSummary {
         if !self.metadata.is_empty() {
             writeln!(f, "metadata:")?;
             for (name, entries) in &self.metadata {
+                if name == crate::LOSS_METADATA {
+                    continue; // shown above
+                }
                 let keys: Vec<&str> = entries.keys().map(String::as_str).collect();
                 writeln!(f, "  {name}: {}", keys.join(", "))?;
             }

@@ -181,6 +181,15 @@ pub fn run(
         tracing::warn!("final health report: {e}");
     }
     drain_all(&mut log);
+    // What never reached the log, per topic, in its summary (`logger info` shows it).
+    let mut loss: flight_log::RunMetadata = sinks
+        .iter()
+        .map(|s| (s.topic().to_owned(), s.lost().to_string()))
+        .collect();
+    loss.insert("total".into(), lost.to_string());
+    if let Err(e) = log.write_metadata(flight_log::LOSS_METADATA, &loss) {
+        tracing::warn!("writing the loss record: {e}");
+    }
     // The writer still names the file it created; it was renamed since.
     let path = output.to_path_buf();
     let messages = log.finish()?;

@@ -149,6 +149,10 @@ fn the_log_read_back_holds_exactly_what_was_published() {
         .unwrap();
     assert!(line.contains(" 500 msgs"), "{text}");
     assert!(text.contains("complete: yes"), "{text}");
+    assert!(
+        text.contains("lost:     0 messages never received\n"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -199,6 +203,21 @@ fn a_logger_that_falls_behind_counts_every_message_it_lost() {
         logged + dropped.unwrap(),
         sent,
         "logged {logged}, dropped {dropped:?}"
+    );
+    // The log's own summary says so too, per topic, and `logger info` shows it.
+    let loss = &summary.metadata[flight_log::LOSS_METADATA];
+    let lost = sent - logged;
+    assert_eq!(loss["total"], lost.to_string(), "{loss:?}");
+    assert_eq!(loss[PAYLOAD_OBSERVATION.info.name], lost.to_string());
+    let info = Command::new(LOGGER)
+        .arg("info")
+        .arg(&output)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(info.stdout).unwrap();
+    assert!(
+        text.contains(&format!("lost:     {lost} messages never received")),
+        "{text}"
     );
     assert_domain_closes(&prefix);
 }
