@@ -92,7 +92,36 @@ pub fn close_domain(cfg: &BusConfig) -> Result<DomainClose, BusError> {
     // requirement; a process that opens the domain right now recreates the segment.
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
         .map_err(|e| BusError::NodeList { source: ipc(e) })?;
+    remove_debris(&config);
     Ok(DomainClose::Closed { dead_cleaned })
+}
+
+/// Removes the domain's files left in the node and service directories. A process killed
+/// while iceoryx2 was creating its node or a service leaves a monitor token without the
+/// details that make the node listable, or a service's static config without its dynamic
+/// part, which no dead-node cleanup finds; with no node of the domain alive, anything of
+/// its prefix still there is such debris.
+fn remove_debris(config: &Config) {
+    use std::os::unix::ffi::OsStrExt;
+    let os = |b: &[u8]| std::path::Path::new(std::ffi::OsStr::from_bytes(b)).to_path_buf();
+    let root = os(config.global.root_path().as_bytes());
+    let prefix = config.global.prefix.as_bytes();
+    for sub in [
+        &config.global.node.directory,
+        &config.global.service.directory,
+    ] {
+        let dir = root.join(os(sub.as_bytes()));
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.file_name().as_bytes().starts_with(prefix) {
+                if let Err(err) = std::fs::remove_file(e.path()) {
+                    tracing::warn!(file = %e.path().display(), "removing iceoryx2 debris: {err}");
+                }
+            }
+        }
+    }
 }
 
 fn iceoryx2_config(cfg: &BusConfig) -> Result<Config, BusError> {
