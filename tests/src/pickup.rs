@@ -385,19 +385,8 @@ fn fly(
 pub fn run(plan: &PickupPlan, stop: &AtomicBool) -> Result<Vec<PickupRun>, HarnessError> {
     let build = build(plan)?;
     let dir = plan.work_dir.join(&build);
-    let mut done: Vec<PickupRun> = runs_file::read(&plan.runs_file)?;
-    if let Some(old) = done.iter().find(|r| r.build != build) {
-        let aside = plan
-            .runs_file
-            .with_file_name(format!("runs-{}.jsonl", old.build));
-        std::fs::rename(&plan.runs_file, &aside)
-            .map_err(|e| err(&aside.display().to_string(), e))?;
-        eprintln!(
-            "pickup: another build's flights moved to {}",
-            aside.display()
-        );
-        done.clear();
-    }
+    let mut done =
+        runs_file::read_of_build(&plan.runs_file, &build, |r: &PickupRun| &r.build, "pickup")?;
     let todo: Vec<(Variant, u64, u64)> = Variant::ALL
         .iter()
         .flat_map(|&v| {

@@ -506,21 +506,8 @@ fn fly(plan: &Plan, job: &Job) -> Result<Run, HarnessError> {
 /// time, appending each as it lands (a file of another build is moved aside first).
 /// Returns every run of the file.
 pub fn run(plan: &Plan, stop: &AtomicBool) -> Result<Vec<Run>, HarnessError> {
-    let mut done = read_runs(&plan.runs_file)?;
-    if let Some(old) = done.iter().find(|r| r.build != plan.build) {
-        // Another build's flights are kept beside, never mixed into this one's table.
-        let aside = plan
-            .runs_file
-            .with_file_name(format!("runs-{}.jsonl", old.build));
-        std::fs::rename(&plan.runs_file, &aside)
-            .map_err(|e| err(&aside.display().to_string(), e))?;
-        eprintln!(
-            "table1: {} holds another build's flights: moved to {}",
-            plan.runs_file.display(),
-            aside.display()
-        );
-        done.clear();
-    }
+    let mut done =
+        runs_file::read_of_build(&plan.runs_file, &plan.build, |r: &Run| &r.build, "table1")?;
     let todo: Vec<Job> = jobs(plan)
         .into_iter()
         .filter(|j| !done.iter().any(|r| r.key() == j.key()))

@@ -311,6 +311,25 @@ fn fault_the_link_under_launch(tag: &str, fault: impl FnOnce(i32), then: &str) -
     r
 }
 
+impl UnderLaunch {
+    /// launch.sh restarted the killed link with `--take-over`, and it took the drone over
+    /// once (a link that takes off does not print this).
+    fn assert_restarted_once(&self) {
+        assert!(
+            self.stderr
+                .contains("tello_link died with status 137 (restarted with --take-over)"),
+            "{}",
+            self.context
+        );
+        assert_eq!(
+            self.stdout.matches("drone airborne at start").count(),
+            1,
+            "{}",
+            self.context
+        );
+    }
+}
+
 #[test]
 fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_off() {
     let r = fault_the_link_under_launch(
@@ -322,19 +341,9 @@ fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_
         "drone airborne at start, taking over",
     );
     let context = &r.context;
-    assert!(
-        r.stderr
-            .contains("tello_link died with status 137 (restarted with --take-over)"),
-        "{context}"
-    );
+    r.assert_restarted_once();
     assert!(
         r.stdout.contains("sim_world link: the drone landed"),
-        "{context}"
-    );
-    // Taken over once, by the restart (a link that takes off does not print this).
-    assert_eq!(
-        r.stdout.matches("drone airborne at start").count(),
-        1,
         "{context}"
     );
     println!(
@@ -368,16 +377,7 @@ fn the_watchdog_kills_a_stopped_link_and_its_restart_hovers_the_drone() {
         r.stdout.contains("watchdog: tello_link (pid"),
         "the watchdog did not kill the stopped link\n{context}"
     );
-    assert!(
-        r.stderr
-            .contains("tello_link died with status 137 (restarted with --take-over)"),
-        "{context}"
-    );
-    assert_eq!(
-        r.stdout.matches("drone airborne at start").count(),
-        1,
-        "{context}"
-    );
+    r.assert_restarted_once();
     println!(
         "SIGSTOP tello_link under launch.sh with the watchdog: hover {:.3} s later, \
          flying the plan {:.3} s later",
