@@ -198,9 +198,11 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
             let mut failure = None;
             while !shutdown.requested() && failure.is_none() {
                 frames.wait_wakeup(Duration::from_millis(50))?;
-                // The heartbeat also while no frame comes (the watchdog listens for it).
+                // The heartbeat also while no frame comes (the watchdog listens for it), at
+                // the tick of now.
+                let tick = runtime::monotonic_ns() / out.period_ns.max(1);
                 out.health
-                    .maybe_report(&mut out.stats, ProcessState::Running, 0)?;
+                    .maybe_report(&mut out.stats, ProcessState::Running, tick)?;
                 while frames.receive(|h, pixels| {
                     let (w, hgt) = (h.width_px as usize, h.height_px as usize);
                     if PixelFormat::from_wire(h.format) != Some(PixelFormat::Rgb8)
