@@ -139,8 +139,11 @@ budget_ms = 100
         !summary.complete,
         "a killed logger cannot have finished the file"
     );
+    // What the schedule above guarantees at 4 Hz: 2 s of commands before the planner's
+    // kill, and the 1 s after they resumed less the flush period (0.5 s) the kill may cut:
+    // 8 + 2. (12 had been a guess; CI once logged 11.)
     assert!(
-        summary.count("latent_flight/velocity_command") >= 12,
+        summary.count("latent_flight/velocity_command") >= 10,
         "{summary}"
     );
     assert!(truths >= 12, "{truths} ground-truth messages recorded");
