@@ -328,6 +328,26 @@ impl UnderLaunch {
             self.context
         );
     }
+
+    /// Prints the figures of `fault` and asserts the drone hovered within `hover_s` of it
+    /// and flew the plan again within `flying_s`.
+    fn assert_within(&self, fault: &str, hover_s: f64, flying_s: f64) {
+        println!(
+            "{fault} under launch.sh: hover {:.3} s later, flying the plan {:.3} s later",
+            self.hover_s, self.flying_s
+        );
+        let context = &self.context;
+        assert!(
+            self.hover_s <= hover_s,
+            "hover {:.3} s after {fault}\n{context}",
+            self.hover_s
+        );
+        assert!(
+            self.flying_s <= flying_s,
+            "flying {:.3} s after {fault}\n{context}",
+            self.flying_s
+        );
+    }
 }
 
 #[test]
@@ -346,20 +366,7 @@ fn launch_restarts_a_killed_link_at_once_and_it_hovers_the_drone_without_a_take_
         r.stdout.contains("sim_world link: the drone landed"),
         "{context}"
     );
-    println!(
-        "kill -9 tello_link under launch.sh: hover {:.3} s later, flying the plan {:.3} s later",
-        r.hover_s, r.flying_s
-    );
-    assert!(
-        r.hover_s <= 0.5,
-        "hover {:.3} s after the kill\n{context}",
-        r.hover_s
-    );
-    assert!(
-        r.flying_s <= 2.0,
-        "flying {:.3} s after the kill\n{context}",
-        r.flying_s
-    );
+    r.assert_within("kill -9 tello_link", 0.5, 2.0);
 }
 
 #[test]
@@ -378,20 +385,6 @@ fn the_watchdog_kills_a_stopped_link_and_its_restart_hovers_the_drone() {
         "the watchdog did not kill the stopped link\n{context}"
     );
     r.assert_restarted_once();
-    println!(
-        "SIGSTOP tello_link under launch.sh with the watchdog: hover {:.3} s later, \
-         flying the plan {:.3} s later",
-        r.hover_s, r.flying_s
-    );
     // The chaos issue's targets: hovering ≤ 1.0 s after the freeze, flying ≤ 2 s after.
-    assert!(
-        r.hover_s <= 1.0,
-        "hover {:.3} s after SIGSTOP\n{context}",
-        r.hover_s
-    );
-    assert!(
-        r.flying_s <= 2.0,
-        "flying {:.3} s after SIGSTOP\n{context}",
-        r.flying_s
-    );
+    r.assert_within("SIGSTOP tello_link (the watchdog on)", 1.0, 2.0);
 }
