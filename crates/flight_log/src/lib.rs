@@ -22,9 +22,17 @@ pub use writer::{ChannelId, LogWriter, RunMetadata, POINT2_SCHEMA};
 
 /// Name of the metadata record that describes the run.
 pub const RUN_METADATA: &str = "run";
-/// Name of the metadata record the logger writes last: per topic, the messages it never
-/// received (each publisher's gaps in `Header::seq`, counted from 0), and `total`.
+/// Name of the metadata record the logger writes last: per topic, the messages sent while
+/// the log recorded that it does not hold (each publisher instance's send ledger against
+/// what arrived, or its gaps in `Header::seq` counted from 0), and the keys below.
 pub const LOSS_METADATA: &str = "loss";
+/// Key of [`LOSS_METADATA`]: every topic's loss together.
+pub const LOSS_TOTAL: &str = "total";
+/// Key of [`LOSS_METADATA`]: publisher instances that sent but were never heard (they lived
+/// and ended while the logger could not read).
+pub const LOSS_UNHEARD_PUBLISHERS: &str = "unheard_publishers";
+/// Key of [`LOSS_METADATA`]: the messages of those instances (part of the total).
+pub const LOSS_UNHEARD_MESSAGES: &str = "unheard_messages";
 
 /// mcap schema name of a wire type: `latent_flight::PayloadObservation::v1` becomes
 /// `latent_flight.PayloadObservation` (dotted, as Foxglove expects; the version stays in the

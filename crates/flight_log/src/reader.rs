@@ -201,18 +201,27 @@ impl fmt::Display for LogSummary {
         )?;
         match self.metadata.get(crate::LOSS_METADATA) {
             Some(loss) => {
+                let key = |k: &str| loss.get(k).map_or("0", String::as_str);
                 let each: Vec<String> = loss
                     .iter()
-                    .filter(|(k, v)| *k != "total" && *v != "0")
+                    .filter(|(k, v)| k.contains('/') && *v != "0")
                     .map(|(k, v)| format!("{k} {v}"))
                     .collect();
-                let total = loss.get("total").map_or("?", String::as_str);
+                let total = loss.get(crate::LOSS_TOTAL).map_or("?", String::as_str);
                 let detail = if each.is_empty() {
                     String::new()
                 } else {
                     format!(" ({})", each.join(", "))
                 };
                 writeln!(f, "lost:     {total} messages never received{detail}")?;
+                if key(crate::LOSS_UNHEARD_PUBLISHERS) != "0" {
+                    writeln!(
+                        f,
+                        "          of them {} from {} publishers never heard (they lived and ended while the logger could not read)",
+                        key(crate::LOSS_UNHEARD_MESSAGES),
+                        key(crate::LOSS_UNHEARD_PUBLISHERS)
+                    )?;
+                }
             }
             None => writeln!(f, "lost:     unknown (the logger did not finish the file)")?,
         }

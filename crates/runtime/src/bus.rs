@@ -93,6 +93,7 @@ pub fn close_domain(cfg: &BusConfig) -> Result<DomainClose, BusError> {
     unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }
         .map_err(|e| BusError::NodeList { source: ipc(e) })?;
     remove_debris(&config);
+    crate::send_ledger::remove_ledgers(&cfg.prefix);
     Ok(DomainClose::Closed { dead_cleaned })
 }
 

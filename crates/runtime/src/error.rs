@@ -56,6 +56,14 @@ pub enum BusError {
         /// What iceoryx2 reported.
         source: Ipc,
     },
+    /// A publisher's send ledger could not be created.
+    #[error("creating the send ledger of {topic} in /dev/shm: {source}")]
+    Ledger {
+        /// The topic.
+        topic: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
     /// Listing the nodes (for dead-node detection) failed.
     #[error("listing nodes: {source}")]
     NodeList {

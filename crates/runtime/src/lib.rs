@@ -28,6 +28,7 @@ mod loop_stats;
 mod ports;
 mod priority;
 mod publisher;
+pub mod send_ledger;
 mod sequence;
 mod shutdown;
 mod subscriber;

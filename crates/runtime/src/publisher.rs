@@ -9,16 +9,19 @@ use shared_types::{Topic, WireMessage};
 use crate::bus::Bus;
 use crate::error::{ipc, BusError, SendError};
 use crate::ports::{open_services, DataService};
+use crate::send_ledger::SendLedger;
 
 /// A typed publisher paired with the topic's event notifier.
 ///
 /// Every sent message gets the next per-publisher sequence number in `header.seq`, so that
-/// subscribers can count loss and reordering.
+/// subscribers can count loss and reordering, and the count sent so far goes into the
+/// instance's [`SendLedger`], so that a recorder can count what it never heard.
 pub struct Publisher<T: WireMessage> {
     topic: Topic<T>,
     data: DataService<T>,
     publisher: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
+    ledger: SendLedger,
     next_seq: u64,
 }
 
@@ -47,11 +50,17 @@ impl<T: WireMessage> Publisher<T> {
             .notifier_builder()
             .create()
             .map_err(|e| port_err("notifier", ipc(e)))?;
+        let ledger = SendLedger::create(&bus.prefix(), topic.info.name, publisher.id().value())
+            .map_err(|source| BusError::Ledger {
+                topic: topic.info.name,
+                source,
+            })?;
         Ok(Self {
             topic,
             data,
             publisher,
             notifier,
+            ledger,
             next_seq: 0,
         })
     }
@@ -104,6 +113,7 @@ impl<T: WireMessage> Publisher<T> {
                 source: ipc(e),
             })?;
         self.next_seq += 1;
+        self.ledger.record(self.next_seq);
         self.notifier.notify().map_err(|e| SendError::Notify {
             topic,
             source: ipc(e),

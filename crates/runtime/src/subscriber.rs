@@ -140,6 +140,12 @@ impl<T: WireMessage> Subscriber<T> {
 
     /// Takes the oldest buffered message, if any.
     pub fn receive(&self) -> Result<Option<T>, ReceiveError> {
+        Ok(self.receive_from()?.map(|(msg, _)| msg))
+    }
+
+    /// Takes the oldest buffered message, if any, with the id of the publisher that sent it
+    /// (a recorder matches it against the publishers' [`crate::send_ledger`]).
+    pub fn receive_from(&self) -> Result<Option<(T, u128)>, ReceiveError> {
         let sample = self
             .subscriber
             .receive()
@@ -151,16 +157,17 @@ impl<T: WireMessage> Subscriber<T> {
             return Ok(None);
         };
         let msg = *sample.payload();
+        let origin = sample.origin().value();
         let mut tracker = self.sequences.get();
         let mut stats = self.stats.get();
         stats.received += 1;
-        match tracker.check(sample.origin().value(), msg.header().seq) {
+        match tracker.check(origin, msg.header().seq) {
             SequenceCheck::InOrder { missed } => stats.lost += missed,
             SequenceCheck::Reordered => stats.reordered += 1,
         }
         self.sequences.set(tracker);
         self.stats.set(stats);
-        Ok(Some(msg))
+        Ok(Some((msg, origin)))
     }
 
     /// Takes every buffered message, oldest first; returns how many.

@@ -13,7 +13,9 @@ use serde::Deserialize;
 use shared_types::topics::visit_topics;
 use shared_types::ProcessState;
 
-use crate::sink::SinkBuilder;
+use crate::loss::TopicLoss;
+
+use crate::sink::{SinkBuilder, TopicSink};
 
 /// The `[logger]` section.
 #[derive(Debug, Clone, Deserialize)]
@@ -130,6 +132,7 @@ pub fn run(
     log.flush()?;
     std::fs::rename(&part, output)
         .with_context(|| format!("renaming {} to {}", part.display(), output.display()))?;
+    let (prefix, since_ns) = (&bus.prefix(), runtime::monotonic_ns());
     let mut health = HealthReporter::new(bus, "logger")?;
     let mut stats = LoopStats::default();
     health.report(&mut stats, ProcessState::Running, 0)?;
@@ -151,7 +154,7 @@ pub fn run(
                         sink.drain(&mut log)?;
                     }
                     log.flush()?;
-                    stats.dropped_messages = sinks.iter().map(|s| s.lost()).sum();
+                    stats.dropped_messages = total_loss(&sinks, prefix, since_ns, false).lost;
                     health.maybe_report(stats, ProcessState::Running, 0)?;
                     Ok(())
                 })(),
@@ -174,22 +177,13 @@ pub fn run(
         }
     };
     drain_all(&mut log);
-    // The final health report (with every drop seen) goes into the log too.
-    let lost: u64 = sinks.iter().map(|s| s.lost()).sum();
-    stats.dropped_messages = lost;
+    // The final health report (with every loss known) goes into the log too.
+    stats.dropped_messages = total_loss(&sinks, prefix, since_ns, true).lost;
     if let Err(e) = health.report(&mut stats, ProcessState::Stopping, 0) {
         tracing::warn!("final health report: {e}");
     }
     drain_all(&mut log);
-    // What never reached the log, per topic, in its summary (`logger info` shows it).
-    let mut loss: flight_log::RunMetadata = sinks
-        .iter()
-        .map(|s| (s.topic().to_owned(), s.lost().to_string()))
-        .collect();
-    loss.insert("total".into(), lost.to_string());
-    if let Err(e) = log.write_metadata(flight_log::LOSS_METADATA, &loss) {
-        tracing::warn!("writing the loss record: {e}");
-    }
+    let lost = write_loss(&mut log, &sinks, prefix, since_ns);
     // The writer still names the file it created; it was renamed since.
     let path = output.to_path_buf();
     let messages = log.finish()?;
@@ -199,4 +193,50 @@ pub fn run(
         Some(e) => Err(e.context(format!("recording {}", path.display()))),
         None => Ok(ExitCode::SUCCESS),
     }
+}
+
+/// Every topic's loss together; `is_final` as for [`crate::loss::topic_loss`].
+fn total_loss(
+    sinks: &[Box<dyn TopicSink>],
+    prefix: &str,
+    since_ns: u64,
+    is_final: bool,
+) -> TopicLoss {
+    let ledgers = runtime::send_ledger::read_ledgers(prefix);
+    let mut total = TopicLoss::default();
+    for sink in sinks {
+        total += sink.loss(&ledgers, since_ns, is_final);
+    }
+    total
+}
+
+/// What never reached the log, per topic and the publisher instances never heard, into its
+/// summary (`logger info` shows it); returns the total.
+fn write_loss(
+    log: &mut LogWriter,
+    sinks: &[Box<dyn TopicSink>],
+    prefix: &str,
+    since_ns: u64,
+) -> u64 {
+    let ledgers = runtime::send_ledger::read_ledgers(prefix);
+    let mut total = TopicLoss::default();
+    let mut record = flight_log::RunMetadata::new();
+    for sink in sinks {
+        let loss = sink.loss(&ledgers, since_ns, true);
+        record.insert(sink.topic().to_owned(), loss.lost.to_string());
+        total += loss;
+    }
+    record.insert(flight_log::LOSS_TOTAL.into(), total.lost.to_string());
+    record.insert(
+        flight_log::LOSS_UNHEARD_PUBLISHERS.into(),
+        total.unheard_publishers.to_string(),
+    );
+    record.insert(
+        flight_log::LOSS_UNHEARD_MESSAGES.into(),
+        total.unheard_messages.to_string(),
+    );
+    if let Err(e) = log.write_metadata(flight_log::LOSS_METADATA, &record) {
+        tracing::warn!("writing the loss record: {e}");
+    }
+    total.lost
 }

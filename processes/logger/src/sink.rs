@@ -1,12 +1,16 @@
 //! [`TopicSink`]: one topic's subscriber and its channel(s) in the log.
 
 use std::any::Any;
+use std::cell::RefCell;
 
 use flight_log::{ChannelId, LogError, LogWriter};
 use runtime::event_loop::Wakeable;
+use runtime::send_ledger::LedgerRecord;
 use runtime::{BusError, ReceiveError, Subscriber};
 use shared_types::topics::MAX_SUBSCRIBER_BUFFER;
 use shared_types::{PayloadObservation, Topic, TopicVisitor, WireMessage};
+
+use crate::loss::{topic_loss, Tally, TopicLoss};
 
 /// Draining a subscriber into the log failed.
 #[derive(Debug, thiserror::Error)]
@@ -23,8 +27,9 @@ pub enum SinkError {
 pub trait TopicSink: Wakeable {
     /// Writes every buffered message; returns how many.
     fn drain(&self, log: &mut LogWriter) -> Result<usize, SinkError>;
-    /// Messages lost before the logger could read them.
-    fn lost(&self) -> u64;
+    /// What the log lacks of what the topic's publishers sent since `since_ns` (see
+    /// [`topic_loss`]).
+    fn loss(&self, ledgers: &[LedgerRecord], since_ns: u64, is_final: bool) -> TopicLoss;
     /// The topic's service name.
     fn topic(&self) -> &'static str;
 }
@@ -34,6 +39,7 @@ struct Sink<T: WireMessage> {
     channel: ChannelId,
     // Payload position as foxglove.Point2, for Foxglove's ready-made plot panel.
     point2: Option<ChannelId>,
+    tally: RefCell<Tally>,
 }
 
 impl<T: WireMessage> Wakeable for Sink<T> {
@@ -49,7 +55,8 @@ impl<T: WireMessage> Wakeable for Sink<T> {
 impl<T: WireMessage> TopicSink for Sink<T> {
     fn drain(&self, log: &mut LogWriter) -> Result<usize, SinkError> {
         let mut n = 0;
-        while let Some(msg) = self.subscriber.receive()? {
+        while let Some((msg, publisher)) = self.subscriber.receive_from()? {
+            self.tally.borrow_mut().heard(publisher, msg.header().seq);
             let now = runtime::realtime_ns();
             log.write(self.channel, &msg, now)?;
             if let (Some(ch), Some(obs)) = (
@@ -64,8 +71,14 @@ impl<T: WireMessage> TopicSink for Sink<T> {
         Ok(n)
     }
 
-    fn lost(&self) -> u64 {
-        self.subscriber.stats().lost
+    fn loss(&self, ledgers: &[LedgerRecord], since_ns: u64, is_final: bool) -> TopicLoss {
+        topic_loss(
+            self.topic(),
+            &self.tally.borrow(),
+            ledgers,
+            since_ns,
+            is_final,
+        )
     }
 
     fn topic(&self) -> &'static str {
@@ -105,6 +118,7 @@ impl TopicVisitor for SinkBuilder<'_> {
                 subscriber,
                 channel,
                 point2,
+                tally: RefCell::default(),
             }))
         })();
         match result {

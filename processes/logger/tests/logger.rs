@@ -222,6 +222,63 @@ fn a_logger_that_falls_behind_counts_every_message_it_lost() {
     assert_domain_closes(&prefix);
 }
 
+/// Sends `n` commands from a publisher of its own on node `node`, then drops it.
+fn publish_commands(prefix: &str, node: &str, n: u64) {
+    let bus = Bus::open(&BusConfig::with_prefix(prefix), node).unwrap();
+    let mut cmd = bus.publisher(VELOCITY_COMMAND).unwrap();
+    assert!(cmd.wait_for_subscribers(1, Duration::from_secs(20)));
+    for i in 0..n {
+        let mut c = VelocityCommand::default();
+        c.header.step = i;
+        cmd.send(c).unwrap();
+    }
+}
+
+#[test]
+fn a_publisher_that_lived_and_died_while_the_logger_was_stopped_is_counted() {
+    let tmp = TempDir::new("logger_unheard").unwrap();
+    let domain = harness::DomainGuard::new("logger_unheard");
+    let prefix = domain.prefix().to_owned();
+    let (mut logger, output) = start_logger(tmp.path(), &prefix, 0.2);
+    publish_commands(&prefix, "heard", 5);
+    std::thread::sleep(Duration::from_millis(500));
+    logger.signal(libc::SIGSTOP);
+    // A planner that starts, flies 7 ticks and dies before the logger runs again: no
+    // sequence gap shows it (nothing of it reaches the logger), only its ledger.
+    publish_commands(&prefix, "unheard", 7);
+    logger.signal(libc::SIGCONT);
+    std::thread::sleep(Duration::from_millis(500));
+    logger.signal(libc::SIGINT);
+    assert!(logger
+        .wait_timeout(Duration::from_secs(10))
+        .unwrap()
+        .success());
+
+    let summary = flight_log::read_log(&output, |_| {}).unwrap();
+    let logged = summary.count(VELOCITY_COMMAND.info.name);
+    let loss = &summary.metadata[flight_log::LOSS_METADATA];
+    assert_eq!(
+        loss[VELOCITY_COMMAND.info.name],
+        (12 - logged).to_string(),
+        "logged {logged} of 12: {loss:?}"
+    );
+    // The dropped publisher's samples went with it: the logger never heard it.
+    assert_eq!(logged, 5, "{loss:?}");
+    assert_eq!(loss[flight_log::LOSS_UNHEARD_PUBLISHERS], "1", "{loss:?}");
+    assert_eq!(loss[flight_log::LOSS_UNHEARD_MESSAGES], "7", "{loss:?}");
+    let info = Command::new(LOGGER)
+        .arg("info")
+        .arg(&output)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(info.stdout).unwrap();
+    assert!(
+        text.contains("of them 7 from 1 publishers never heard"),
+        "{text}"
+    );
+    assert_domain_closes(&prefix);
+}
+
 #[test]
 fn a_sigkilled_logger_leaves_a_file_readable_up_to_its_last_flush() {
     let tmp = TempDir::new("logger_kill").unwrap();
