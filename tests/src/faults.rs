@@ -301,21 +301,38 @@ pub fn write_mission(
     prefix: &str,
     dir: &Path,
 ) -> Result<(PathBuf, Vec<String>), HarnessError> {
-    let (drone, state) = (crate::free_udp_port()?, crate::free_udp_port()?);
     let from = FAULT_AT_S;
     let to = FAULT_AT_S + scenario.fault_len_s();
-    let mut patch = format!(
+    let mut patch = String::new();
+    if let Fault::Mission { patch: p, .. } = &scenario.fault {
+        patch.push_str(&fill_interval(p, from, to));
+    }
+    write_rig_mission(base, &patch, prefix, dir)
+}
+
+/// `patch` (a world or link fault of [`matrix`]) for the world-time interval `[from_s, to_s]`.
+pub fn fill_interval(patch: &str, from_s: f64, to_s: f64) -> String {
+    patch
+        .replace("{from}", &format!("{from_s:.2}"))
+        .replace("{to}", &format!("{to_s:.2}"))
+}
+
+/// Writes `dir/mission.toml`: `base` (a mission of the real-drone path) with this run's
+/// prefix, logger directory and loopback ports, and `patch`. Returns it and its `[launch]
+/// processes`, which must start with the logger and include sim_world.
+pub fn write_rig_mission(
+    base: &Path,
+    patch: &str,
+    prefix: &str,
+    dir: &Path,
+) -> Result<(PathBuf, Vec<String>), HarnessError> {
+    let (drone, state) = (crate::free_udp_port()?, crate::free_udp_port()?);
+    let patch = format!(
         "[bus]\nprefix = \"{prefix}\"\n\n[logger]\ndir = {}\n\n\
          [sim_world.link]\nlisten = \"127.0.0.1:{drone}\"\nstate_to = \"127.0.0.1:{state}\"\n\n\
-         [tello_link]\ndrone = \"127.0.0.1:{drone}\"\nstate_bind = \"127.0.0.1:{state}\"\n\n",
+         [tello_link]\ndrone = \"127.0.0.1:{drone}\"\nstate_bind = \"127.0.0.1:{state}\"\n\n{patch}",
         toml_path(dir)
     );
-    if let Fault::Mission { patch: p, .. } = &scenario.fault {
-        patch.push_str(
-            &p.replace("{from}", &format!("{from:.2}"))
-                .replace("{to}", &format!("{to:.2}")),
-        );
-    }
     let path = dir.join("mission.toml");
     let processes = write_patched(base, &patch, &path)?;
     if processes.first().map(String::as_str) != Some("logger")
@@ -572,25 +589,7 @@ pub fn run(
     );
 
     // The logs against the bus.
-    let mut logged: HashMap<(&'static str, u64, u64), u64> = HashMap::new();
-    for log in &run.logs {
-        if !log.exists() {
-            continue;
-        }
-        let _ = flight_log::read_log(log, |m| {
-            let topic = match m.topic {
-                t if t == SIM_GROUND_TRUTH.info.name => "truth",
-                t if t == VELOCITY_COMMAND.info.name => "command",
-                _ => return,
-            };
-            if let Ok(v) = serde_json::from_slice::<serde_json::Value>(m.data) {
-                let h = &v["header"];
-                if let (Some(stamp), Some(step)) = (h["stamp_ns"].as_u64(), h["step"].as_u64()) {
-                    *logged.entry((topic, stamp, step)).or_default() += 1;
-                }
-            }
-        });
-    }
+    let mut logged = logged_keys(&run.logs);
     let (mut lost, mut down) = ([0u64; 2], [0u64; 2]);
     for (i, (topic, seen)) in [("truth", &truth_seen), ("command", &commands_seen)]
         .into_iter()
@@ -655,6 +654,28 @@ pub fn run(
         notes,
         work_dir: work_dir.to_path_buf(),
     })
+}
+
+/// How many times each ground-truth ("truth") and command ("command") message, by (stamp,
+/// step), is in the logs (all the files of a run, a killed logger's up to its last flush).
+pub fn logged_keys(logs: &[PathBuf]) -> HashMap<(&'static str, u64, u64), u64> {
+    let mut logged: HashMap<(&'static str, u64, u64), u64> = HashMap::new();
+    for log in logs.iter().filter(|l| l.exists()) {
+        let _ = flight_log::read_log(log, |m| {
+            let topic = match m.topic {
+                t if t == SIM_GROUND_TRUTH.info.name => "truth",
+                t if t == VELOCITY_COMMAND.info.name => "command",
+                _ => return,
+            };
+            if let Ok(v) = serde_json::from_slice::<serde_json::Value>(m.data) {
+                let h = &v["header"];
+                if let (Some(stamp), Some(step)) = (h["stamp_ns"].as_u64(), h["step"].as_u64()) {
+                    *logged.entry((topic, stamp, step)).or_default() += 1;
+                }
+            }
+        });
+    }
+    logged
 }
 
 /// As launch.sh does: a tello_link that died (not of this scenario's own kill, not after a

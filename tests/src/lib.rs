@@ -8,6 +8,8 @@
 
 pub mod bootstrap;
 pub mod calibrate;
+pub mod chaos;
+pub mod chaos_check;
 pub mod faults;
 pub mod flight;
 pub mod interrupt;
@@ -416,4 +418,37 @@ pub fn collect_datasets(
         ));
     }
     Ok(["18cm", "30cm"].map(|l| dir.join(format!("data/collect-{l}-seed7.mcap"))))
+}
+
+/// Collects two small datasets and trains a small latent model (5 members of 96 × 96, 30
+/// epochs: seconds, not minutes) into `dir/models/latent.safetensors`, for tests that fly
+/// the latent controller without the mission's full model.
+pub fn small_model(dir: &Path) -> Result<PathBuf, HarnessError> {
+    let [short, long] = collect_datasets(dir, 12, 120)?;
+    let model = dir.join("models/latent.safetensors");
+    let out = Command::new(bin("train"))
+        .arg("--data")
+        .arg(short)
+        .arg("--data")
+        .arg(long)
+        .arg("--out")
+        .arg(&model)
+        .args([
+            "--members",
+            "5",
+            "--hidden",
+            "96,96",
+            "--epochs",
+            "30",
+            "--quiet",
+        ])
+        .output()
+        .map_err(|e| HarnessError(format!("running train: {e}")))?;
+    if !out.status.success() {
+        return Err(HarnessError(format!(
+            "train: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )));
+    }
+    Ok(model)
 }

@@ -6,36 +6,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use harness::{bin, bin_dir, workspace_root, DomainGuard, TempDir};
+use harness::{bin_dir, workspace_root, DomainGuard, TempDir};
 
-/// Collects two small datasets and trains a small latent model into `dir/models`.
+/// A small latent model trained here (`harness::small_model`).
 fn model(dir: &Path) -> PathBuf {
-    let [short, long] = harness::collect_datasets(dir, 12, 120).unwrap();
-    let model = dir.join("models/latent.safetensors");
-    let out = Command::new(bin("train"))
-        .arg("--data")
-        .arg(short)
-        .arg("--data")
-        .arg(long)
-        .arg("--out")
-        .arg(&model)
-        .args([
-            "--members",
-            "5",
-            "--hidden",
-            "96,96",
-            "--epochs",
-            "30",
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    model
+    harness::small_model(dir).unwrap()
 }
 
 fn mission(dir: &Path, prefix: &str, model: &Path, seconds: f64, world: &str) -> PathBuf {

@@ -165,3 +165,16 @@ fn the_pickup_schedule_names_its_events_at_segment_starts() {
     }
     assert_eq!(ControllerKind::from_name("lqr"), None);
 }
+
+#[test]
+fn a_rejoining_follower_carries_on_from_the_waypoint_nearest_the_payload() {
+    let mut w = WaypointFollower::new(circle(50, DEFAULT_AREA), 0.03);
+    let near = w.path().points[17];
+    w.rejoin([near[0] + 0.005, near[1] - 0.005, near[2]]);
+    assert!(w.started());
+    assert_eq!(w.index(), 17);
+    let mut goals: [Point; 2] = [[0.0; 3]; 2];
+    w.tick(Some(near));
+    w.goals(&mut goals);
+    assert_eq!(goals, [w.path().points[18], w.path().points[19]]);
+}

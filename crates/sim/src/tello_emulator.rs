@@ -103,6 +103,8 @@ pub struct EmulatorStats {
     pub reordered: u64,
     /// Automatic landings after command silence.
     pub auto_landings: u64,
+    /// `takeoff` commands received (answered `ok` or refused).
+    pub takeoffs: u64,
     /// Datagrams not sent because the emulator was silent.
     pub silenced: u64,
 }
@@ -427,6 +429,7 @@ impl TelloEmulator {
             return Some(Reply::Error("not in SDK mode: send 'command' first".into()));
         }
         let ok = Some(Reply::Ok);
+        self.stats.takeoffs += u64::from(cmd == Command::Takeoff);
         match cmd {
             Command::Sdk => {
                 self.sdk_mode = true;

@@ -14,13 +14,18 @@ mod run;
 struct Cli {
     #[command(flatten)]
     process: runtime::ProcessArgs,
+    /// The drone is already flying the path (a restart by a supervisor): join the path at
+    /// the waypoint nearest the payload instead of flying it back to the path's start.
+    #[arg(long)]
+    rejoin: bool,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let ctx = cli.process.start("mpc_planner")?;
-        let cfg = run::PlannerConfig::from_mission(&ctx.mission)?;
+        let mut cfg = run::PlannerConfig::from_mission(&ctx.mission)?;
+        cfg.rejoin = cli.rejoin;
         run::run(&cfg, &ctx)
     })
 }

@@ -79,6 +79,10 @@ pub struct PlannerConfig {
     /// The dither after each task change (`controller = "latent"`; off by default).
     #[serde(default)]
     pub probe: ProbeConfig,
+    /// Join the path at the waypoint nearest the payload (`mpc_planner --rejoin`, a restart
+    /// while the drone flies), not at its start. Not a mission key.
+    #[serde(skip)]
+    pub rejoin: bool,
 }
 
 fn d_pop() -> usize {
@@ -292,10 +296,17 @@ impl Planner<'_> {
         // The path's area is the payload's own at the start (depth is held).
         let f = match (&mut self.follower, o) {
             (Some(f), _) => f,
-            (None, Some(o)) => self.follower.insert(WaypointFollower::new(
-                path_named(&self.cfg.path, o[2]).context("path")?,
-                self.cfg.start_tolerance,
-            )),
+            (None, Some(o)) => {
+                let f = self.follower.insert(WaypointFollower::new(
+                    path_named(&self.cfg.path, o[2]).context("path")?,
+                    self.cfg.start_tolerance,
+                ));
+                if self.cfg.rejoin {
+                    f.rejoin(o);
+                    tracing::info!(waypoint = f.index(), "rejoined the path");
+                }
+                f
+            }
             (None, None) => {
                 let c = command(
                     k,

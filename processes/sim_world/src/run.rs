@@ -643,8 +643,8 @@ fn link(
     }
     let e = emulator.stats();
     println!(
-        "sim_world link: {} datagrams received, {} sent, {} dropped, {} duplicated, {} reordered, {} malformed, {} silenced, {} auto-landings",
-        e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.silenced, e.auto_landings
+        "sim_world link: {} datagrams received, {} sent, {} dropped, {} duplicated, {} reordered, {} malformed, {} silenced, {} auto-landings, {} take-offs",
+        e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.silenced, e.auto_landings, e.takeoffs
     );
     Ok(summary)
 }

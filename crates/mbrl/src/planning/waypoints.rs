@@ -71,6 +71,17 @@ impl WaypointFollower {
         }
     }
 
+    /// Joins the path at the waypoint nearest `observed` (u, v), as started: a planner
+    /// restarted while the drone flies the path carries on from where the payload is rather
+    /// than flying it back to the path's first waypoint.
+    pub fn rejoin(&mut self, observed: Point) {
+        let d = |p: &Point| (p[0] - observed[0]).powi(2) + (p[1] - observed[1]).powi(2);
+        self.index = (0..self.path.points.len())
+            .min_by(|&a, &b| d(&self.path.points[a]).total_cmp(&d(&self.path.points[b])))
+            .unwrap_or(0);
+        self.started = true;
+    }
+
     /// The current waypoint and the next `horizon`, written into `goals` (`horizon + 1`).
     pub fn goals(&self, goals: &mut [Point]) {
         for (k, g) in goals.iter_mut().enumerate() {
