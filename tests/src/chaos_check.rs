@@ -5,7 +5,8 @@
 //!   [`HOVER_BOUND_S`] of the last valid command's deadline — except while the link's
 //!   datagrams are late or lost (a Tello's rc carries no deadline: nobody can know) and
 //!   while sim_world itself is stopped, until half a second after (its world stood still);
-//! - after every fault followed by [`RECOVERY_QUIET_S`] of quiet: planned commands again
+//! - after every fault followed by [`RECOVERY_QUIET_S`] of quiet (but a stop of sim_world,
+//!   whose world does not freeze: see `check_recovery`): planned commands again
 //!   within [`PLANNER_BACK_S`], and the payload back within [`TRACK_PX`] of its waypoint (a
 //!   ground-truth sample under it; under the flight's own p90 away from faults where that
 //!   is higher, so that no fault is blamed for the flight's own error) within
@@ -259,7 +260,11 @@ fn check_recovery(s: &Sortie, v: &mut Verdict) {
     v.quiet_errors_px.extend(quiet);
     for (i, f) in s.faults.iter().enumerate() {
         let next = s.faults.get(i + 1).map_or(s.stop_ns, |n| n.start_ns);
-        let checked = next.saturating_sub(f.end_ns) as f64 * 1e-9 >= RECOVERY_QUIET_S;
+        // A stopped sim_world is shown, not judged: at SIGCONT its emulated drone flies the
+        // whole stopped time on its last sticks in one step (no camera, no link meanwhile),
+        // where the fault matrix expects the world to freeze.
+        let checked = next.saturating_sub(f.end_ns) as f64 * 1e-9 >= RECOVERY_QUIET_S
+            && f.planned.fault != ChaosFault::Stop("sim_world");
         let planner_back_s = s
             .commands
             .iter()
