@@ -1,7 +1,7 @@
 //! The chaos run: the real-drone path (`config/sim_rig.toml`) flown in real time while a
-//! seeded schedule of faults hits every process and the world — kill -9 and restart, SIGSTOP
-//! and SIGCONT, and the fault matrix's link and camera faults — one after another with short
-//! quiet gaps, then checked for the invariants of [`crate::chaos_check`] from the logs, an
+//! seeded schedule of faults hits every process (but sim_world, the drone and camera
+//! themselves) and the world — kill -9 and restart, SIGSTOP and SIGCONT, and the fault
+//! matrix's link and camera faults — one after another with short quiet gaps, then checked for the invariants of [`crate::chaos_check`] from the logs, an
 //! observer on the bus and the process table.
 //!
 //! A long run is flown as sorties of at most [`SORTIE_MAX_S`] (the emulated battery lasts
@@ -28,8 +28,12 @@ pub const SORTIE_MAX_S: f64 = 450.0;
 pub const WARMUP_S: f64 = 8.0;
 /// Quiet seconds at the end of each sortie, after its last fault.
 pub const QUIET_END_S: f64 = 10.0;
-/// Shortest and longest process fault (stopped, or dead before the restart), seconds.
-const PROCESS_FAULT_S: (f64, f64) = (0.3, 3.0);
+/// Shortest and longest stop of a process, seconds (as the run that found issue 17's defects).
+const STOP_S: (f64, f64) = (0.3, 3.0);
+/// Shortest and longest time a killed process stays dead before its restart, seconds: a
+/// supervisor's restart delay, inside the link's patience (`land_after_s`, 3 s without a
+/// valid command lands the drone — by design, the fault matrix's "planner killed for good").
+const DEAD_S: (f64, f64) = (0.3, 2.0);
 /// Shortest and longest world fault, seconds.
 const WORLD_FAULT_S: (f64, f64) = (1.0, 4.0);
 /// Shortest and longest quiet gap after a fault, seconds.
@@ -128,13 +132,16 @@ pub struct Planned {
     pub fault: ChaosFault,
 }
 
-/// The seeded schedule of a sortie of `sortie_s` seconds on `processes`: faults one after another from
-/// [`WARMUP_S`], a quiet gap after each, none in the last [`QUIET_END_S`]. Four in ten kill
-/// and restart a process (any but sim_world: the drone is gone with it; the link restarted
-/// at once, as the launcher does), four in ten stop one (any), two in ten are world faults.
+/// The seeded schedule of a sortie of `sortie_s` seconds on `processes`: faults one after
+/// another from [`WARMUP_S`], a quiet gap after each, none in the last [`QUIET_END_S`]. Four
+/// in ten kill and restart a process (the link at once, as the launcher does), four in ten
+/// stop one, two in ten are world faults. sim_world is no target: it is the drone and the
+/// camera, whose faults are the world faults (its kill is the drone vanishing; stopped, its
+/// emulated drone flies the whole stopped time blind on its last sticks in one step at
+/// SIGCONT, which no real drone does).
 pub fn schedule(seed: u64, sortie_s: f64, processes: &[&'static str]) -> Vec<Planned> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let killable: Vec<&'static str> = processes
+    let hit: Vec<&'static str> = processes
         .iter()
         .copied()
         .filter(|p| *p != "sim_world")
@@ -145,12 +152,12 @@ pub fn schedule(seed: u64, sortie_s: f64, processes: &[&'static str]) -> Vec<Pla
         let draw = rng.random_range(0..10);
         let (fault, span) = match draw {
             0..4 => (
-                ChaosFault::Kill(killable[rng.random_range(0..killable.len())]),
-                PROCESS_FAULT_S,
+                ChaosFault::Kill(hit[rng.random_range(0..hit.len())]),
+                DEAD_S,
             ),
             4..8 => (
-                ChaosFault::Stop(processes[rng.random_range(0..processes.len())]),
-                PROCESS_FAULT_S,
+                ChaosFault::Stop(hit[rng.random_range(0..hit.len())]),
+                STOP_S,
             ),
             _ => (
                 ChaosFault::World(WORLD_FAULTS[rng.random_range(0..WORLD_FAULTS.len())]),
@@ -657,6 +664,10 @@ fn supervise(
                 && s.end_ns.is_none_or(|t| t + 200_000_000 >= now)
         });
         let expected = name == "tello_link" && stopped_by_us;
+        let how = match run.printed("sim_world", "the drone landed") {
+            Some(_) if name == "sim_world" => format!("the drone landed; {how}"),
+            _ => how,
+        };
         exits.push((name.clone(), at, how, expected));
         if name != "sim_world" {
             respawn(run, &name)?;
@@ -687,18 +698,18 @@ mod tests {
         }
         let last = a.last().unwrap();
         assert!(last.at_s + last.for_s <= 120.0 - QUIET_END_S);
-        assert!(!a.contains(&Planned {
-            fault: ChaosFault::Kill("sim_world"),
-            ..a[0]
-        }));
+        assert!(a.iter().all(|p| !matches!(
+            p.fault,
+            ChaosFault::Kill("sim_world") | ChaosFault::Stop("sim_world")
+        )));
         assert!(a
             .iter()
             .filter(|p| p.fault == ChaosFault::Kill("tello_link"))
             .all(|p| p.for_s == 0.0));
         // Only the mission's processes are hit.
-        let few = schedule(3, 120.0, &["logger", "sim_world"]);
+        let few = schedule(3, 120.0, &["logger", "sim_world", "watchdog"]);
         assert!(few.iter().all(|p| match p.fault {
-            ChaosFault::Kill(q) | ChaosFault::Stop(q) => ["logger", "sim_world"].contains(&q),
+            ChaosFault::Kill(q) | ChaosFault::Stop(q) => ["logger", "watchdog"].contains(&q),
             ChaosFault::World(_) => true,
         }));
     }

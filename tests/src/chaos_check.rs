@@ -3,10 +3,8 @@
 //! - one take-off per sortie (the emulated Tello's count of `takeoff` commands);
 //! - whenever the drone flies sticks that no command in force asks for, it hovers within
 //!   [`HOVER_BOUND_S`] of the last valid command's deadline — except while the link's
-//!   datagrams are late or lost (a Tello's rc carries no deadline: nobody can know) and
-//!   while sim_world itself is stopped, until half a second after (its world stood still);
-//! - after every fault followed by [`RECOVERY_QUIET_S`] of quiet (but a stop of sim_world,
-//!   whose world does not freeze: see `check_recovery`): planned commands again
+//!   datagrams are late or lost (a Tello's rc carries no deadline: nobody can know);
+//! - after every fault followed by [`RECOVERY_QUIET_S`] of quiet: planned commands again
 //!   within [`PLANNER_BACK_S`], and the payload back within [`TRACK_PX`] of its waypoint (a
 //!   ground-truth sample under it; under the flight's own p90 away from faults where that
 //!   is higher, so that no fault is blamed for the flight's own error) within
@@ -156,17 +154,11 @@ fn check_sortie(s: &Sortie, v: &mut Verdict) {
 
 /// Runs of samples in which the drone flew sticks no command in force asked for.
 fn check_hover(s: &Sortie, v: &mut Verdict, tag: &str) {
-    // Late or lost datagrams, and a stopped world: its emulated drone integrates the
-    // stopped time with the sticks it had and then works through the datagrams queued
-    // meanwhile (a real drone does not stand still in time).
+    // Late or lost datagrams: nobody can know.
     let exempted: Vec<(u64, u64)> = s
         .faults
         .iter()
-        .filter(|f| match f.planned.fault {
-            ChaosFault::World(w) => w.late_rc,
-            ChaosFault::Stop(p) => p == "sim_world",
-            ChaosFault::Kill(_) => false,
-        })
+        .filter(|f| matches!(f.planned.fault, ChaosFault::World(w) if w.late_rc))
         .map(|f| (f.start_ns, f.end_ns + (HOVER_BOUND_S * 1e9) as u64))
         .collect();
     let exempt = |t: u64| exempted.iter().any(|&(a, b)| t >= a && t <= b);
@@ -260,11 +252,7 @@ fn check_recovery(s: &Sortie, v: &mut Verdict) {
     v.quiet_errors_px.extend(quiet);
     for (i, f) in s.faults.iter().enumerate() {
         let next = s.faults.get(i + 1).map_or(s.stop_ns, |n| n.start_ns);
-        // A stopped sim_world is shown, not judged: at SIGCONT its emulated drone flies the
-        // whole stopped time on its last sticks in one step (no camera, no link meanwhile),
-        // where the fault matrix expects the world to freeze.
-        let checked = next.saturating_sub(f.end_ns) as f64 * 1e-9 >= RECOVERY_QUIET_S
-            && f.planned.fault != ChaosFault::Stop("sim_world");
+        let checked = next.saturating_sub(f.end_ns) as f64 * 1e-9 >= RECOVERY_QUIET_S;
         let planner_back_s = s
             .commands
             .iter()
