@@ -29,6 +29,13 @@ fn start_logger(dir: &Path, prefix: &str, flush_period_s: f64) -> (ChildGuard, P
     (ChildGuard::spawn("logger", &mut cmd).unwrap(), output)
 }
 
+/// What `logger info FILE` prints (it must succeed).
+fn logger_info(file: &Path) -> String {
+    let info = Command::new(LOGGER).arg("info").arg(file).output().unwrap();
+    assert!(info.status.success(), "{info:?}");
+    String::from_utf8(info.stdout).unwrap()
+}
+
 /// Publishes `n` observations and `n / 2` commands once the logger has subscribed.
 fn publish(prefix: &str, n: u64) {
     let bus = Bus::open(&BusConfig::with_prefix(prefix), "test_publisher").unwrap();
@@ -133,13 +140,7 @@ fn the_log_read_back_holds_exactly_what_was_published() {
     assert!(wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
 
     // `logger info` shows the same counts.
-    let info = Command::new(LOGGER)
-        .arg("info")
-        .arg(&output)
-        .output()
-        .unwrap();
-    assert!(info.status.success());
-    let text = String::from_utf8(info.stdout).unwrap();
+    let text = logger_info(&output);
     let line = text
         .lines()
         .find(|l| {
@@ -209,12 +210,7 @@ fn a_logger_that_falls_behind_counts_every_message_it_lost() {
     let lost = sent - logged;
     assert_eq!(loss["total"], lost.to_string(), "{loss:?}");
     assert_eq!(loss[PAYLOAD_OBSERVATION.info.name], lost.to_string());
-    let info = Command::new(LOGGER)
-        .arg("info")
-        .arg(&output)
-        .output()
-        .unwrap();
-    let text = String::from_utf8(info.stdout).unwrap();
+    let text = logger_info(&output);
     assert!(
         text.contains(&format!("lost:     {lost} messages never received")),
         "{text}"
@@ -266,12 +262,7 @@ fn a_publisher_that_lived_and_died_while_the_logger_was_stopped_is_counted() {
     assert_eq!(logged, 5, "{loss:?}");
     assert_eq!(loss[flight_log::LOSS_UNHEARD_PUBLISHERS], "1", "{loss:?}");
     assert_eq!(loss[flight_log::LOSS_UNHEARD_MESSAGES], "7", "{loss:?}");
-    let info = Command::new(LOGGER)
-        .arg("info")
-        .arg(&output)
-        .output()
-        .unwrap();
-    let text = String::from_utf8(info.stdout).unwrap();
+    let text = logger_info(&output);
     assert!(
         text.contains("of them 7 from 1 publishers never heard"),
         "{text}"
@@ -301,13 +292,7 @@ fn a_sigkilled_logger_leaves_a_file_readable_up_to_its_last_flush() {
         "{summary}"
     );
     assert_eq!(summary.count(VELOCITY_COMMAND.info.name), 100, "{summary}");
-    let info = Command::new(LOGGER)
-        .arg("info")
-        .arg(&output)
-        .output()
-        .unwrap();
-    assert!(info.status.success());
-    assert!(String::from_utf8_lossy(&info.stdout).contains("complete: no"));
+    assert!(logger_info(&output).contains("complete: no"));
 
     // The dead logger's node is cleaned up with the domain.
     assert_domain_closes(&prefix);
