@@ -154,7 +154,8 @@ pub fn run(
                         sink.drain(&mut log)?;
                     }
                     log.flush()?;
-                    stats.dropped_messages = total_loss(&sinks, prefix, since_ns, false).lost;
+                    stats.dropped_messages =
+                        total(&topic_losses(&sinks, prefix, since_ns, false)).lost;
                     health.maybe_report(stats, ProcessState::Running, 0)?;
                     Ok(())
                 })(),
@@ -177,13 +178,16 @@ pub fn run(
         }
     };
     drain_all(&mut log);
-    // The final health report (with every loss known) goes into the log too.
-    stats.dropped_messages = total_loss(&sinks, prefix, since_ns, true).lost;
+    // The final health report (with every loss known) goes into the log too. Its own
+    // message is sent and drained alike, so the losses stay what they are now.
+    let losses = topic_losses(&sinks, prefix, since_ns, true);
+    let lost = total(&losses).lost;
+    stats.dropped_messages = lost;
     if let Err(e) = health.report(&mut stats, ProcessState::Stopping, 0) {
         tracing::warn!("final health report: {e}");
     }
     drain_all(&mut log);
-    let lost = write_loss(&mut log, &sinks, prefix, since_ns);
+    write_loss(&mut log, &losses);
     // The writer still names the file it created; it was renamed since.
     let path = output.to_path_buf();
     let messages = log.finish()?;
@@ -195,48 +199,47 @@ pub fn run(
     }
 }
 
-/// Every topic's loss together; `is_final` as for [`crate::loss::topic_loss`].
-fn total_loss(
+/// Each topic's loss; `is_final` as for [`crate::loss::topic_loss`].
+fn topic_losses(
     sinks: &[Box<dyn TopicSink>],
     prefix: &str,
     since_ns: u64,
     is_final: bool,
-) -> TopicLoss {
+) -> Vec<(&'static str, TopicLoss)> {
     let ledgers = runtime::send_ledger::read_ledgers(prefix);
+    sinks
+        .iter()
+        .map(|s| (s.topic(), s.loss(&ledgers, since_ns, is_final)))
+        .collect()
+}
+
+/// The topics' losses together.
+fn total(losses: &[(&'static str, TopicLoss)]) -> TopicLoss {
     let mut total = TopicLoss::default();
-    for sink in sinks {
-        total += sink.loss(&ledgers, since_ns, is_final);
+    for (_, l) in losses {
+        total += *l;
     }
     total
 }
 
 /// What never reached the log, per topic and the publisher instances never heard, into its
-/// summary (`logger info` shows it); returns the total.
-fn write_loss(
-    log: &mut LogWriter,
-    sinks: &[Box<dyn TopicSink>],
-    prefix: &str,
-    since_ns: u64,
-) -> u64 {
-    let ledgers = runtime::send_ledger::read_ledgers(prefix);
-    let mut total = TopicLoss::default();
-    let mut record = flight_log::RunMetadata::new();
-    for sink in sinks {
-        let loss = sink.loss(&ledgers, since_ns, true);
-        record.insert(sink.topic().to_owned(), loss.lost.to_string());
-        total += loss;
-    }
-    record.insert(flight_log::LOSS_TOTAL.into(), total.lost.to_string());
+/// summary (`logger info` shows it).
+fn write_loss(log: &mut LogWriter, losses: &[(&'static str, TopicLoss)]) {
+    let all = total(losses);
+    let mut record: flight_log::RunMetadata = losses
+        .iter()
+        .map(|(topic, l)| ((*topic).to_owned(), l.lost.to_string()))
+        .collect();
+    record.insert(flight_log::LOSS_TOTAL.into(), all.lost.to_string());
     record.insert(
         flight_log::LOSS_UNHEARD_PUBLISHERS.into(),
-        total.unheard_publishers.to_string(),
+        all.unheard_publishers.to_string(),
     );
     record.insert(
         flight_log::LOSS_UNHEARD_MESSAGES.into(),
-        total.unheard_messages.to_string(),
+        all.unheard_messages.to_string(),
     );
     if let Err(e) = log.write_metadata(flight_log::LOSS_METADATA, &record) {
         tracing::warn!("writing the loss record: {e}");
     }
-    total.lost
 }

@@ -29,6 +29,15 @@ fn start_logger(dir: &Path, prefix: &str, flush_period_s: f64) -> (ChildGuard, P
     (ChildGuard::spawn("logger", &mut cmd).unwrap(), output)
 }
 
+/// SIGINT, as launch.sh stops it: the logger finishes its file and exits 0.
+fn stop(logger: &mut ChildGuard) {
+    logger.signal(libc::SIGINT);
+    assert!(logger
+        .wait_timeout(Duration::from_secs(10))
+        .unwrap()
+        .success());
+}
+
 /// What `logger info FILE` prints (it must succeed).
 fn logger_info(file: &Path) -> String {
     let info = Command::new(LOGGER).arg("info").arg(file).output().unwrap();
@@ -176,11 +185,7 @@ fn a_logger_that_falls_behind_counts_every_message_it_lost() {
         }
         std::thread::sleep(Duration::from_millis(500));
     }
-    logger.signal(libc::SIGINT);
-    assert!(logger
-        .wait_timeout(Duration::from_secs(10))
-        .unwrap()
-        .success());
+    stop(&mut logger);
 
     let mut dropped = None;
     let mut last_step = None;
@@ -244,11 +249,7 @@ fn a_publisher_that_lived_and_died_while_the_logger_was_stopped_is_counted() {
     publish_commands(&prefix, "unheard", 7);
     logger.signal(libc::SIGCONT);
     std::thread::sleep(Duration::from_millis(500));
-    logger.signal(libc::SIGINT);
-    assert!(logger
-        .wait_timeout(Duration::from_secs(10))
-        .unwrap()
-        .success());
+    stop(&mut logger);
 
     let summary = flight_log::read_log(&output, |_| {}).unwrap();
     let logged = summary.count(VELOCITY_COMMAND.info.name);
