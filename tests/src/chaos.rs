@@ -306,8 +306,6 @@ pub struct Sortie {
     pub clean_stop: bool,
     /// Files of the prefix left after the stop.
     pub leftovers: Vec<PathBuf>,
-    /// Lines of interest the processes printed.
-    pub notes: Vec<String>,
 }
 
 fn err(context: &str, e: impl std::fmt::Display) -> HarnessError {
@@ -472,12 +470,6 @@ fn fly_sortie(
         .lines_where(|l| l.process == "sim_world" && l.text.contains("take-offs"))
         .last()
         .and_then(|l| l.rsplit(", ").next()?.split(' ').next()?.parse().ok());
-    let notes = run.lines_where(|l| {
-        l.text.starts_with("watchdog:")
-            || l.text.contains("landed")
-            || l.text.contains("taking over")
-            || l.text.contains("datagrams received")
-    });
     let seen_truth = std::mem::take(&mut observer.seen_truth);
     let seen_commands = std::mem::take(&mut observer.seen_commands);
     let seen_waypoints = std::mem::take(&mut observer.seen_waypoints);
@@ -518,7 +510,6 @@ fn fly_sortie(
         exits,
         clean_stop,
         leftovers,
-        notes,
     })
 }
 

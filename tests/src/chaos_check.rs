@@ -315,7 +315,7 @@ fn check_log(s: &Sortie, v: &mut Verdict, tag: &str) {
     if s.logs.is_empty() {
         return; // no logger flew (a mission of the real-drone path always has one)
     }
-    let mut logged = logged_keys(&s.logs);
+    let (mut logged, summaries) = logged_keys(&s.logs);
     let flush_ns = (s.flush_period_s * 1e9) as u64;
     let allowance: Vec<(u64, u64)> = s
         .faults
@@ -343,10 +343,7 @@ fn check_log(s: &Sortie, v: &mut Verdict, tag: &str) {
         }
     }
     let mut counted = 0;
-    for log in s.logs.iter().filter(|l| l.exists()) {
-        let Ok(summary) = flight_log::read_log(log, |_| {}) else {
-            continue;
-        };
+    for summary in &summaries {
         let Some(loss) = summary.metadata.get(flight_log::LOSS_METADATA) else {
             continue; // a killed logger's file: its loss is the allowance
         };
@@ -515,7 +512,6 @@ mod tests {
             exits: Vec::new(),
             clean_stop: true,
             leftovers: Vec::new(),
-            notes: Vec::new(),
         }
     }
 

@@ -589,7 +589,7 @@ pub fn run(
     );
 
     // The logs against the bus.
-    let mut logged = logged_keys(&run.logs);
+    let (mut logged, _) = logged_keys(&run.logs);
     let (mut lost, mut down) = ([0u64; 2], [0u64; 2]);
     for (i, (topic, seen)) in [("truth", &truth_seen), ("command", &commands_seen)]
         .into_iter()
@@ -656,12 +656,17 @@ pub fn run(
     })
 }
 
+/// Copies in the logs of each message, by (topic: "truth" or "command", stamp, step).
+pub type LoggedKeys = HashMap<(&'static str, u64, u64), u64>;
+
 /// How many times each ground-truth ("truth") and command ("command") message, by (stamp,
-/// step), is in the logs (all the files of a run, a killed logger's up to its last flush).
-pub fn logged_keys(logs: &[PathBuf]) -> HashMap<(&'static str, u64, u64), u64> {
-    let mut logged: HashMap<(&'static str, u64, u64), u64> = HashMap::new();
+/// step), is in the logs (all the files of a run, a killed logger's up to its last flush),
+/// and each readable file's summary.
+pub fn logged_keys(logs: &[PathBuf]) -> (LoggedKeys, Vec<flight_log::LogSummary>) {
+    let mut logged = LoggedKeys::new();
+    let mut summaries = Vec::new();
     for log in logs.iter().filter(|l| l.exists()) {
-        let _ = flight_log::read_log(log, |m| {
+        let summary = flight_log::read_log(log, |m| {
             let topic = match m.topic {
                 t if t == SIM_GROUND_TRUTH.info.name => "truth",
                 t if t == VELOCITY_COMMAND.info.name => "command",
@@ -674,8 +679,9 @@ pub fn logged_keys(logs: &[PathBuf]) -> HashMap<(&'static str, u64, u64), u64> {
                 }
             }
         });
+        summaries.extend(summary.ok());
     }
-    logged
+    (logged, summaries)
 }
 
 /// As launch.sh does: a tello_link that died (not of this scenario's own kill, not after a
