@@ -12,7 +12,6 @@ use shared_types::{Topic, WireMessage};
 
 use crate::error::{ipc, BusError};
 use crate::publisher::Publisher;
-use crate::sequence::SequenceTracker;
 use crate::subscriber::Subscriber;
 
 /// Where and how the processes of one run meet.
@@ -225,18 +224,7 @@ impl Bus {
         topic: Topic<T>,
         buffer: usize,
     ) -> Result<Subscriber<T>, BusError> {
-        Subscriber::create(self, topic, buffer, SequenceTracker::default())
-    }
-
-    /// A subscriber for a recorder (the logger): like [`Bus::subscriber`], but every message
-    /// a publisher sent before its first one arrived here also counts as lost, so that
-    /// `received + lost` is everything the publishers sent.
-    pub fn recording_subscriber<T: WireMessage>(
-        &self,
-        topic: Topic<T>,
-        buffer: usize,
-    ) -> Result<Subscriber<T>, BusError> {
-        Subscriber::create(self, topic, buffer, SequenceTracker::counting_from_zero())
+        Subscriber::create(self, topic, buffer)
     }
 
     /// Finds nodes of this prefix whose process died, removes their stale resources (so their

@@ -17,27 +17,17 @@ pub enum SequenceCheck {
 
 /// The next expected sequence number of each recently seen publisher.
 ///
-/// What a publisher sent before its first message reached this subscriber counts as missed
-/// only with [`SequenceTracker::counting_from_zero`] (a recorder, for which everything not
-/// recorded is lost); a default tracker does not count it (a late joiner needs no history).
+/// What a publisher sent before its first message reached this subscriber is not counted (a
+/// late joiner needs no history; the logger counts it from each publisher's send ledger).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SequenceTracker {
     // (publisher id, next expected seq, last use); a publisher that restarts gets a new id.
     slots: [(u128, u64, u64); MAX_PUBLISHERS],
     used: usize,
     clock: u64,
-    from_zero: bool,
 }
 
 impl SequenceTracker {
-    /// A tracker that counts every sequence number below a publisher's first one as missed.
-    pub fn counting_from_zero() -> Self {
-        Self {
-            from_zero: true,
-            ..Self::default()
-        }
-    }
-
     /// Records `seq` from `publisher` and says whether it was in order.
     pub fn check(&mut self, publisher: u128, seq: u64) -> SequenceCheck {
         self.clock += 1;
@@ -54,8 +44,7 @@ impl SequenceTracker {
             slot.1 = seq + 1;
             return SequenceCheck::InOrder { missed };
         }
-        // A publisher heard for the first time.
-        let missed = if self.from_zero { seq } else { 0 };
+        // A publisher heard for the first time: nothing before it counts.
         let slot = if self.used < MAX_PUBLISHERS {
             self.used += 1;
             self.used - 1
@@ -70,7 +59,7 @@ impl SequenceTracker {
             oldest
         };
         self.slots[slot] = (publisher, seq + 1, clock);
-        SequenceCheck::InOrder { missed }
+        SequenceCheck::InOrder { missed: 0 }
     }
 }
 
@@ -89,14 +78,6 @@ mod tests {
         // Another publisher has its own numbering.
         assert_eq!(t.check(2, 0), SequenceCheck::InOrder { missed: 0 });
         assert_eq!(t.check(1, 10), SequenceCheck::InOrder { missed: 0 });
-    }
-
-    #[test]
-    fn a_recorder_counts_what_a_publisher_sent_before_its_first_message_arrived() {
-        let mut t = SequenceTracker::counting_from_zero();
-        assert_eq!(t.check(1, 40), SequenceCheck::InOrder { missed: 40 });
-        assert_eq!(t.check(1, 41), SequenceCheck::InOrder { missed: 0 });
-        assert_eq!(t.check(2, 0), SequenceCheck::InOrder { missed: 0 });
     }
 
     #[test]

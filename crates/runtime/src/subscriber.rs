@@ -20,8 +20,7 @@ pub struct SubscriberStats {
     /// Messages received.
     pub received: u64,
     /// Messages that never arrived: gaps in a publisher's sequence numbers (overflow of this
-    /// subscriber's buffer), and for a recording subscriber also what a publisher sent
-    /// before its first message arrived.
+    /// subscriber's buffer).
     pub lost: u64,
     /// Messages that arrived with a sequence number at or below one already seen.
     pub reordered: u64,
@@ -51,12 +50,7 @@ impl<T: WireMessage> std::fmt::Debug for Subscriber<T> {
 }
 
 impl<T: WireMessage> Subscriber<T> {
-    pub(crate) fn create(
-        bus: &Bus,
-        topic: Topic<T>,
-        buffer: usize,
-        sequences: SequenceTracker,
-    ) -> Result<Self, BusError> {
+    pub(crate) fn create(bus: &Bus, topic: Topic<T>, buffer: usize) -> Result<Self, BusError> {
         let (data, events) = open_services(bus, topic)?;
         let port_err = |port, e| BusError::Port {
             topic: topic.info.name,
@@ -77,7 +71,7 @@ impl<T: WireMessage> Subscriber<T> {
             data,
             subscriber,
             listener,
-            sequences: Cell::new(sequences),
+            sequences: Cell::new(SequenceTracker::default()),
             stats: Cell::new(SubscriberStats::default()),
         })
     }

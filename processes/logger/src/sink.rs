@@ -103,7 +103,7 @@ impl TopicVisitor for SinkBuilder<'_> {
             // The whole buffer the topic allows: the logger is the slowest reader.
             let subscriber = self
                 .bus
-                .recording_subscriber(topic, MAX_SUBSCRIBER_BUFFER)
+                .subscriber(topic, MAX_SUBSCRIBER_BUFFER)
                 .map_err(|e: BusError| anyhow::anyhow!(e))?;
             let channel = self.log.add_topic::<T>(&topic.info)?;
             let point2 = if T::TYPE_NAME == PayloadObservation::TYPE_NAME {
