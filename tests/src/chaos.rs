@@ -619,16 +619,9 @@ fn step_fault(
     Ok(())
 }
 
-/// Starts `process` again as a supervisor restarts it while the drone flies: the link with
-/// `--take-over` (no take-off), the planner with `--rejoin` (on along the path from where
-/// the payload is, not back to its start).
+/// Restarts `process` as a supervisor does ([`ProcessSet::restart`]).
 fn respawn(run: &mut ProcessSet, process: &str) -> Result<(), HarnessError> {
-    let args: &[&str] = match process {
-        "tello_link" => &["--take-over"],
-        "mpc_planner" => &["--rejoin"],
-        _ => &[],
-    };
-    run.spawn_with(process, args).map_err(|e| err(process, e))
+    run.restart(process).map_err(|e| err(process, e))
 }
 
 /// Notes every process that exited on its own and restarts it. A link that dies while the

@@ -708,7 +708,7 @@ fn restart_dead_link(
                 .is_some_and(|(_, how)| !how.contains("exit status: 0"))
     });
     if died {
-        run.spawn_with("tello_link", &["--take-over"])
+        run.restart("tello_link")
             .map_err(|e| err("tello_link", e))?;
         *restarted = true;
     }

@@ -112,6 +112,18 @@ impl ProcessSet {
         Ok(())
     }
 
+    /// Starts `name` again as a supervisor restarts it while the drone flies: the link with
+    /// `--take-over` (no take-off, as launch.sh does), the planner with `--rejoin` (on along
+    /// the path from where the payload is, not back to its start), the rest as they started.
+    pub fn restart(&mut self, name: &str) -> std::io::Result<()> {
+        let args: &[&str] = match name {
+            "tello_link" => &["--take-over"],
+            "mpc_planner" => &["--rejoin"],
+            _ => &[],
+        };
+        self.spawn_with(name, args)
+    }
+
     /// The running instance of `name`.
     pub fn live(&mut self, name: &str) -> Option<&mut Proc> {
         self.procs
