@@ -1,15 +1,18 @@
 //! One MPC plan step: CEM over the reference ensemble (5 members, 67 → 3×200 → 6, 1-D z)
 //! with TS∞ particle rollouts, horizon 5.
 //!
-//! `cargo run --release -p mbrl --example plan_step -- --preset default`
+//! `cargo run --release -p mbrl --example plan_step -- --preset default [--kernel K]`
 //!
 //! Presets: `released` (pop 50, 1 particle, 3 iterations, 10 elites), `default` (pop 200,
 //! 5 particles — one per member —, 4 iterations, 20 elites), `pets` (pop 500, 20 particles,
-//! 5 iterations, 50 elites), or `all`. Prints a table and, last, `BENCH plan_step preset=… p50_ms=…
-//! p99_ms=… gflops=…` for the chosen preset (`default` for `all`).
+//! 5 iterations, 50 elites), or `all`. `--kernel` (or `LF_KERNEL`): `auto`, a kernel's name
+//! or `all` (each kernel this CPU runs). Prints the kernel, a table and, last,
+//! `BENCH plan_step kernel=… preset=… p50_ms=… p99_ms=… gflops=…` for the chosen preset
+//! (`default` for `all`) with the first kernel.
 
 use std::time::Instant;
 
+use mbrl::inference::kernel::{Kernel, KERNEL_ENV};
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{HistoryLayout, HistoryWindow};
 use mbrl::model::latent::Gaussian;
@@ -61,7 +64,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// (p50 ms, p99 ms, GFLOP/s at p50).
-fn run(model: &ProbabilisticEnsemble, p: &Preset) -> (f64, f64, f64) {
+fn run(model: &ProbabilisticEnsemble, p: &Preset, kernel: Kernel) -> (f64, f64, f64) {
     let layout = HistoryLayout::RELEASED;
     let mut history = HistoryWindow::new(layout, [0.5, 0.5, DEFAULT_AREA]);
     let mut follower = WaypointFollower::new(circle(50, DEFAULT_AREA), 1.0);
@@ -78,7 +81,7 @@ fn run(model: &ProbabilisticEnsemble, p: &Preset) -> (f64, f64, f64) {
         alpha: 0.1,
         seed: 1,
     });
-    let mut scratch = RolloutScratch::new(model, &history, p.population, p.particles, 2);
+    let mut scratch = RolloutScratch::new(model, &history, p.population, p.particles, 2, kernel);
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let q = Gaussian {
         mean: vec![0.8],
@@ -128,10 +131,12 @@ fn run(model: &ProbabilisticEnsemble, p: &Preset) -> (f64, f64, f64) {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut preset = "default".to_owned();
+    let mut kernel = std::env::var(KERNEL_ENV).unwrap_or_else(|_| "auto".to_owned());
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--preset" => preset = args.next().ok_or("--preset needs a name")?,
+            "--kernel" => kernel = args.next().ok_or("--kernel needs a name")?,
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
@@ -146,25 +151,45 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rng.random()
     })
     .with_latent(1);
+    let kernels: Vec<Kernel> = if kernel == "all" {
+        Kernel::ALL
+            .into_iter()
+            .filter(|k| k.missing_feature().is_none())
+            .collect()
+    } else {
+        vec![Kernel::select(Some(&kernel))?]
+    };
     println!("plan_step: CEM, TS-inf, H {H}, 5 x (67 -> 200 -> 200 -> 200 -> 6), 2 threads");
     println!(
-        "{:>10} {:>6} {:>9} {:>6} {:>10} {:>10} {:>9}",
-        "preset", "pop", "particles", "iters", "p50 ms", "p99 ms", "GFLOP/s"
+        "kernels: {} (detected f32 kernel: {})",
+        kernels
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        Kernel::detect()
+    );
+    println!(
+        "{:>12} {:>10} {:>6} {:>9} {:>6} {:>10} {:>10} {:>9}",
+        "kernel", "preset", "pop", "particles", "iters", "p50 ms", "p99 ms", "GFLOP/s"
     );
     let mut last = None;
     for p in &chosen {
-        let (p50, p99, gflops) = run(&model, p);
-        println!(
-            "{:>10} {:>6} {:>9} {:>6} {p50:>10.2} {p99:>10.2} {gflops:>9.1}",
-            p.name, p.population, p.particles, p.iterations
-        );
-        if p.name == preset || (preset == "all" && p.name == "default") {
-            last = Some((p.name, p50, p99, gflops));
+        for &k in &kernels {
+            let (p50, p99, gflops) = run(&model, p, k);
+            println!(
+                "{k:>12} {:>10} {:>6} {:>9} {:>6} {p50:>10.2} {p99:>10.2} {gflops:>9.1}",
+                p.name, p.population, p.particles, p.iterations
+            );
+            let chosen = p.name == preset || (preset == "all" && p.name == "default");
+            if chosen && last.is_none() {
+                last = Some((k, p.name, p50, p99, gflops));
+            }
         }
     }
-    if let Some((name, p50, p99, gflops)) = last {
+    if let Some((k, name, p50, p99, gflops)) = last {
         println!(
-            "BENCH plan_step preset={name} p50_ms={p50:.2} p99_ms={p99:.2} gflops={gflops:.1}"
+            "BENCH plan_step kernel={k} preset={name} p50_ms={p50:.2} p99_ms={p99:.2} gflops={gflops:.1}"
         );
     }
     Ok(())

@@ -8,6 +8,7 @@
 //! soft log-variance bounds ([`model::gaussian_nll`]), and [`optim::adam::Adam`].
 #![warn(missing_docs)]
 
+pub mod inference;
 pub mod model;
 pub mod optim;
 pub mod planning;

@@ -197,30 +197,3 @@ fn members_are_independent() {
     assert_eq!(&ws.output()[..per_member], &before[..per_member]);
     assert_ne!(&ws.output()[per_member..], &before[per_member..]);
 }
-
-#[test]
-fn the_parallel_forward_pass_equals_the_plain_one_bit_for_bit() {
-    use mbrl::model::ensemble_mlp::{ParallelScratch, BLOCK_ROWS};
-    let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let shape = EnsembleShape {
-        members: 3,
-        input_dim: 7,
-        hidden: vec![16, 16],
-        output_dim: 4,
-        activation: Activation::Silu,
-    };
-    let net = EnsembleMlp::init(shape.clone(), || rng.random::<f32>());
-    for rows in [1, 5, BLOCK_ROWS, BLOCK_ROWS + 3, 2 * BLOCK_ROWS + 100] {
-        let input: Vec<f32> = (0..3 * rows * 7)
-            .map(|_| rng.random_range(-2.0..2.0))
-            .collect();
-        let mut ws = Workspace::new(&shape, rows);
-        net.forward(&input, &mut ws);
-        for threads in [1, 2, 3] {
-            let mut scratch = ParallelScratch::new(&shape, threads);
-            let mut out = vec![f32::NAN; 3 * rows * 4];
-            net.forward_parallel(&input, rows, &mut out, &mut scratch);
-            assert_eq!(out, ws.output(), "rows {rows}, threads {threads}");
-        }
-    }
-}

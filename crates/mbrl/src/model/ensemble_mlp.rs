@@ -5,7 +5,8 @@
 //! per layer covers all of that member's rows. Forward keeps each layer's pre-activations in a
 //! [`Workspace`] (allocated once for a row count, reused) for the backward pass, which gives
 //! gradients for every weight and bias and, on request, for the input (the latent step of
-//! online inference needs only the input gradient of a frozen network).
+//! online inference needs only the input gradient of a frozen network). The planner's
+//! inference-only passes run on [`crate::inference`]'s packed kernels instead.
 
 use crate::model::fast_exp;
 
@@ -199,34 +200,6 @@ fn gemm(
     }
 }
 
-/// Rows per task of the parallel forward pass: a block's activations stay in cache.
-pub const BLOCK_ROWS: usize = 1024;
-
-/// Scratch of [`EnsembleMlp::forward_parallel`]: two ping-pong activation buffers of one
-/// block per thread, allocated once.
-#[derive(Debug, Clone)]
-pub struct ParallelScratch {
-    buffers: Vec<(Vec<f32>, Vec<f32>)>,
-}
-
-impl ParallelScratch {
-    /// Scratch for `threads` threads (at least 1).
-    pub fn new(shape: &EnsembleShape, threads: usize) -> Self {
-        let widest = shape.widths().into_iter().max().unwrap_or(0);
-        let n = BLOCK_ROWS * widest;
-        Self {
-            buffers: (0..threads.max(1))
-                .map(|_| (vec![0.0; n], vec![0.0; n]))
-                .collect(),
-        }
-    }
-
-    /// Threads.
-    pub fn threads(&self) -> usize {
-        self.buffers.len()
-    }
-}
-
 impl EnsembleMlp {
     /// An ensemble with all parameters zero.
     pub fn zeros(shape: EnsembleShape) -> Self {
@@ -303,102 +276,6 @@ impl EnsembleMlp {
             } else {
                 ws.output.copy_from_slice(&ws.pre[li]);
             }
-        }
-    }
-
-    /// Inference-only forward pass over `rows` rows per member, split into blocks of
-    /// [`BLOCK_ROWS`] rows spread over the scratch's threads (scoped threads, contiguous
-    /// ranges of blocks each). Writes `output` (`members × rows × output_dim`); keeps no
-    /// activations, so no backward pass can follow. Allocates nothing.
-    pub fn forward_parallel(
-        &self,
-        input: &[f32],
-        rows: usize,
-        output: &mut [f32],
-        scratch: &mut ParallelScratch,
-    ) {
-        let (m, din, dout) = (
-            self.shape.members,
-            self.shape.input_dim,
-            self.shape.output_dim,
-        );
-        assert_eq!(input.len(), m * rows * din, "input size");
-        assert_eq!(output.len(), m * rows * dout, "output size");
-        let blocks_per_member = rows.div_ceil(BLOCK_ROWS);
-        let tasks = m * blocks_per_member;
-        let threads = scratch.threads().min(tasks.max(1));
-        // Task k = (member k / blocks, block k % blocks); consecutive tasks write consecutive
-        // parts of `output`, so each thread gets one contiguous slice.
-        let task_range = |t: usize| (t * tasks / threads, (t + 1) * tasks / threads);
-        let task_offset = |k: usize| {
-            let (member, block) = (k / blocks_per_member.max(1), k % blocks_per_member.max(1));
-            (member * rows + block * BLOCK_ROWS) * dout
-        };
-        std::thread::scope(|scope| {
-            let mut rest = output;
-            let mut taken = 0;
-            for (t, (a, b)) in scratch.buffers.iter_mut().enumerate().take(threads) {
-                let (k0, k1) = task_range(t);
-                let end = if k1 == tasks {
-                    m * rows * dout
-                } else {
-                    task_offset(k1)
-                };
-                let (mine, tail) = std::mem::take(&mut rest).split_at_mut(end - taken);
-                rest = tail;
-                taken = end;
-                let run = move || {
-                    let mut out = mine;
-                    for k in k0..k1 {
-                        let (member, block) = (k / blocks_per_member, k % blocks_per_member);
-                        let r0 = block * BLOCK_ROWS;
-                        let n = BLOCK_ROWS.min(rows - r0);
-                        let x = &input[(member * rows + r0) * din..(member * rows + r0 + n) * din];
-                        let (here, next) = std::mem::take(&mut out).split_at_mut(n * dout);
-                        out = next;
-                        self.forward_block(member, x, n, here, a, b);
-                    }
-                };
-                if t + 1 == threads {
-                    run(); // the calling thread does the last share
-                } else {
-                    scope.spawn(run);
-                }
-            }
-        });
-    }
-
-    /// One member's forward pass over `n` rows of `x`, ping-ponging between `a` and `b`.
-    fn forward_block(
-        &self,
-        member: usize,
-        x: &[f32],
-        n: usize,
-        out: &mut [f32],
-        a: &mut [f32],
-        b: &mut [f32],
-    ) {
-        let last = self.layers.len() - 1;
-        let act = self.shape.activation;
-        let (mut src, mut dst) = (a, b);
-        for (li, layer) in self.layers.iter().enumerate() {
-            let (din, dout) = (layer.in_dim, layer.out_dim);
-            let w = &layer.weights[member * din * dout..(member + 1) * din * dout];
-            let bias = &layer.bias[member * dout..(member + 1) * dout];
-            let input: &[f32] = if li == 0 { x } else { &src[..n * din] };
-            let z: &mut [f32] = if li == last {
-                &mut *out
-            } else {
-                &mut dst[..n * dout]
-            };
-            gemm(n, din, dout, input, false, w, false, z, false);
-            for row in z.chunks_exact_mut(dout) {
-                for (v, bb) in row.iter_mut().zip(bias) {
-                    let pre = *v + bb;
-                    *v = if li == last { pre } else { act.apply(pre) };
-                }
-            }
-            std::mem::swap(&mut src, &mut dst);
         }
     }
 

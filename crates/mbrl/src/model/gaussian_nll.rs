@@ -34,6 +34,14 @@ impl LogVarBounds {
         }
     }
 
+    /// The bounded log-variance of a raw output in dimension `d` (what [`LogVarBounds::bound`]
+    /// gives first, without its derivatives: the planner's rollouts need only this).
+    #[inline]
+    pub fn log_var(&self, d: usize, raw: f32) -> f32 {
+        let (max, min) = (self.max[d], self.min[d]);
+        min + softplus(max - softplus(max - raw) - min)
+    }
+
     /// The bounded log-variance of a raw output in dimension `d`, with its derivatives with
     /// respect to the raw value, the upper and the lower bound.
     #[inline]

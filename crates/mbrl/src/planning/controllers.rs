@@ -7,6 +7,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::inference::kernel::Kernel;
 use crate::model::history::{HistoryWindow, ACTION_DIM};
 use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
@@ -181,6 +182,9 @@ pub struct MpcController {
     pub budget: Option<std::time::Duration>,
     /// The dither after a task change, added to the command it records and returns.
     pub probe: Option<Probe>,
+    /// The inference kernel of the rollouts (set before the first plan, which packs the
+    /// network for it); [`Kernel::detect`] unless set.
+    pub kernel: Kernel,
 }
 
 impl MpcController {
@@ -221,6 +225,7 @@ impl MpcController {
             path: Vec::with_capacity(16),
             budget: None,
             probe: None,
+            kernel: Kernel::detect(),
         }
     }
 
@@ -250,7 +255,14 @@ impl Controller for MpcController {
         }
         let pop = self.cem.config().population;
         let scratch = self.scratch.get_or_insert_with(|| {
-            RolloutScratch::new(&self.model, history, pop, self.particles, self.threads)
+            RolloutScratch::new(
+                &self.model,
+                history,
+                pop,
+                self.particles,
+                self.threads,
+                self.kernel,
+            )
         });
         let deadline = self.budget.map(|b| std::time::Instant::now() + b);
         let mut objective = ModelObjective {

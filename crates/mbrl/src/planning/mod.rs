@@ -9,4 +9,5 @@ pub mod objective;
 pub mod paths;
 pub mod probe;
 pub mod random_shooting;
+mod rollout;
 pub mod waypoints;

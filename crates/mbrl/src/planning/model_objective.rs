@@ -5,47 +5,72 @@
 //! particles; each particle keeps one ensemble member for the whole horizon (particle i of
 //! the batch uses member i mod B) and samples every step from that member's Gaussian. Each
 //! particle carries its own history, rolled forward with its predicted observations and the
-//! candidate's actions, and its own z drawn from the current posterior. All particles of a
-//! horizon step go through the network as one batch per member (`forward_parallel`, both
-//! cores); the cost of a candidate is the mean over its particles. Buffers live in
-//! [`RolloutScratch`], allocated once for a population and particle count.
+//! candidate's actions, and its own z drawn from the current posterior. The particles are
+//! split into contiguous ranges of batch slots, one per thread of a persistent worker pool,
+//! and each range is rolled over the whole horizon at once ([`crate::planning::rollout`]:
+//! one wake-up of the pool per evaluation); the cost of a candidate is the mean over its
+//! particles. Buffers live in [`RolloutScratch`], allocated once for a population and
+//! particle count (the noise and trail buffers on the first evaluation, for its horizon).
+
+use std::sync::Mutex;
 
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::model::ensemble_mlp::ParallelScratch;
+use crate::inference::kernel::Kernel;
+use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble, MIN_ROWS_PER_PART};
+use crate::inference::worker_pool::WorkerPool;
 use crate::model::history::{HistoryWindow, ACTION_DIM, OBS_DIM};
 use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
 use crate::planning::objective::Objective;
 use crate::planning::paths::Point;
+use crate::planning::rollout::{Part, Shared};
 
-/// Preallocated rollout buffers.
-#[derive(Debug, Clone)]
+/// Most parts a rollout is split into (one per thread).
+const MAX_PARTS: usize = 8;
+
+/// Preallocated rollout buffers. Per-particle buffers are in slot order (see
+/// [`crate::planning::rollout`]): slot `member · r + row` holds particle `row · B + member`.
+#[derive(Debug)]
 pub struct RolloutScratch {
     population: usize,
     particles: usize,
     rows_per_member: usize,
-    // Per particle: current observation, histories (newest first), z, accumulated cost.
+    // Per slot: current observation, histories (newest first), z, accumulated cost, the
+    // predicted observations of the last evaluation.
     current: Vec<f32>,
     obs_hist: Vec<f32>,
     act_hist: Vec<f32>,
     z: Vec<f32>,
     cost: Vec<f32>,
+    trail: Vec<f32>,
+    // Per particle: the sampling noise of every step, the accumulated cost (particle order).
+    noise: Vec<f32>,
+    particle_cost: Vec<f32>,
     // The plan-time features (current observation and histories).
     start: Vec<f32>,
-    // Network batch, member-major.
+    // Network batch, slot order.
     input: Vec<f32>,
     output: Vec<f32>,
-    parallel: ParallelScratch,
-    /// Forward passes run (for diagnostics and tests).
+    // The network packed for the kernel (it is frozen while planning), the threads of the
+    // rollouts and one block scratch per thread.
+    packed: PackedEnsemble,
+    pool: WorkerPool,
+    blocks: Vec<BlockScratch>,
+    /// Forward passes run (horizon steps evaluated; for diagnostics and tests).
     pub forward_passes: u64,
     // Mean over particles of candidate 0's predicted observations, step by step.
     path: Vec<[f32; OBS_DIM]>,
 }
 
 impl RolloutScratch {
+    /// The kernel of the forward passes.
+    pub fn kernel(&self) -> Kernel {
+        self.packed.kernel()
+    }
+
     /// The mean predicted path (current observation first) of the first candidate of the
     /// last evaluation; see [`ModelObjective::predict_path`].
     pub fn predicted_path(&self) -> &[[f32; OBS_DIM]] {
@@ -55,40 +80,69 @@ impl RolloutScratch {
     /// Each particle's accumulated tracking cost from the last evaluation (particle i of
     /// candidate c is index c · particles + i).
     pub fn particle_costs(&self) -> &[f32] {
-        &self.cost
+        &self.particle_cost
     }
 }
 
 impl RolloutScratch {
-    /// Buffers for `population` candidates × `particles` particles through `model`.
+    /// Buffers for `population` candidates × `particles` particles through `model`, whose
+    /// network is packed for `kernel` (one this CPU runs: [`Kernel::select`]) and run on
+    /// `threads` threads (started here, kept until the scratch drops).
+    ///
+    /// # Panics
+    /// If the worker threads cannot be started.
     pub fn new(
         model: &ProbabilisticEnsemble,
         history: &HistoryWindow,
         population: usize,
         particles: usize,
         threads: usize,
+        kernel: Kernel,
     ) -> Self {
+        let packed = PackedEnsemble::new(&model.net, kernel);
+        let threads = threads.clamp(1, MAX_PARTS);
+        let pool = WorkerPool::new(threads)
+            .unwrap_or_else(|e| panic!("cannot start the planner's {threads} threads: {e}"));
         let n = population * particles.max(1);
         let b = model.members();
         let r = n.div_ceil(b);
+        let slots = b * r;
         let l = history.layout();
         Self {
             population,
             particles: particles.max(1),
             rows_per_member: r,
-            current: vec![0.0; n * OBS_DIM],
-            obs_hist: vec![0.0; n * l.obs_history * OBS_DIM],
-            act_hist: vec![0.0; n * l.action_history * ACTION_DIM],
-            z: vec![0.0; n * model.latent_dims],
-            cost: vec![0.0; n],
+            current: vec![0.0; slots * OBS_DIM],
+            obs_hist: vec![0.0; slots * l.obs_history * OBS_DIM],
+            act_hist: vec![0.0; slots * l.action_history * ACTION_DIM],
+            z: vec![0.0; slots * model.latent_dims],
+            cost: vec![0.0; slots],
+            trail: Vec::new(),
+            noise: Vec::new(),
+            particle_cost: vec![0.0; n],
             start: vec![0.0; l.feature_dim()],
-            input: vec![0.0; b * r * model.input_dim()],
-            output: vec![0.0; b * r * 2 * model.output_dim()],
-            parallel: ParallelScratch::new(model.net.shape(), threads),
+            input: vec![0.0; slots * model.input_dim()],
+            output: vec![0.0; slots * 2 * model.output_dim()],
+            blocks: (0..pool.threads())
+                .map(|_| packed.block_scratch())
+                .collect(),
+            packed,
+            pool,
             forward_passes: 0,
             path: Vec::with_capacity(16),
         }
     }
+}
+
+/// Splits `buf` (`width` values per slot) at the parts' slot bounds.
+fn split<'a, T>(mut buf: &'a mut [T], width: usize, bounds: &[usize]) -> [&'a mut [T]; MAX_PARTS] {
+    let mut out: [&mut [T]; MAX_PARTS] = std::array::from_fn(|_| <&mut [T]>::default());
+    for (p, w) in bounds.windows(2).enumerate() {
+        let (mine, rest) = std::mem::take(&mut buf).split_at_mut((w[1] - w[0]) * width);
+        out[p] = mine;
+        buf = rest;
+    }
+    out
 }
 
 /// One plan's objective.
@@ -122,122 +176,175 @@ impl ModelObjective<'_> {
     }
 }
 
-impl Objective for ModelObjective<'_> {
-    fn evaluate(&mut self, sequences: &[f32], costs: &mut [f32]) {
+impl ModelObjective<'_> {
+    /// Every particle starts from the plan-time history, with its own z; the noise of
+    /// every step is drawn now, in particle order (z first, then step by step).
+    fn start(&mut self, n: usize, horizon: usize) {
         let s = &mut *self.scratch;
         let m = self.model;
-        let (pop, k) = (costs.len(), s.particles);
-        assert!(pop <= s.population, "population larger than the scratch");
-        let n = pop * k;
-        let horizon = sequences.len() / (pop * ACTION_DIM).max(1);
-        // Rows per member for this batch (a smaller population uses a tighter layout).
-        let b = m.members();
-        let r = n.div_ceil(b);
-        debug_assert!(r <= s.rows_per_member);
-        let (din, d, dz) = (m.input_dim(), m.output_dim(), m.latent_dims);
+        let (b, r, dz) = (m.members(), n.div_ceil(m.members()), m.latent_dims);
         let layout = self.history.layout();
-        let (ho, ha) = (layout.obs_history, layout.action_history);
-
-        // Every particle starts from the plan-time history, with its own z.
+        let (ho, ha) = (
+            layout.obs_history * OBS_DIM,
+            layout.action_history * ACTION_DIM,
+        );
         self.history.features([0.0; ACTION_DIM], &mut s.start);
-        let start_buf = &s.start;
+        let (obs, rest) = s.start.split_at(OBS_DIM);
+        let (oh, rest) = rest.split_at(ho);
+        let ah = &rest[..ha];
         for i in 0..n {
-            s.current[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(&start_buf[..OBS_DIM]);
-            s.obs_hist[i * ho * OBS_DIM..(i + 1) * ho * OBS_DIM]
-                .copy_from_slice(&start_buf[OBS_DIM..OBS_DIM * (1 + ho)]);
-            s.act_hist[i * ha * ACTION_DIM..(i + 1) * ha * ACTION_DIM].copy_from_slice(
-                &start_buf[OBS_DIM * (1 + ho)..OBS_DIM * (1 + ho) + ACTION_DIM * ha],
-            );
+            let slot = (i % b) * r + i / b;
+            s.current[slot * OBS_DIM..(slot + 1) * OBS_DIM].copy_from_slice(obs);
+            s.obs_hist[slot * ho..(slot + 1) * ho].copy_from_slice(oh);
+            s.act_hist[slot * ha..(slot + 1) * ha].copy_from_slice(ah);
             for j in 0..dz {
                 let q = self.latent;
                 let e: f32 = StandardNormal.sample(&mut *self.rng);
-                s.z[i * dz + j] = q.map_or(0.0, |q| q.mean[j] + e * q.sigma(j));
+                s.z[slot * dz + j] = q.map_or(0.0, |q| q.mean[j] + e * q.sigma(j));
             }
-            s.cost[i] = 0.0;
+            s.cost[slot] = 0.0;
         }
+        // Sized on the first evaluation (the horizon is the optimiser's); reused after.
+        s.noise.resize(horizon * n * OBS_DIM, 0.0);
+        s.trail.resize(b * r * horizon * OBS_DIM, 0.0);
+        let sampled = OBS_DIM.min(m.output_dim());
+        for e in s.noise.chunks_exact_mut(OBS_DIM) {
+            for v in &mut e[..sampled] {
+                *v = StandardNormal.sample(&mut *self.rng);
+            }
+        }
+    }
+}
 
+impl ModelObjective<'_> {
+    /// Rolls the particles out on the pool, one contiguous range of slots per part.
+    fn roll(&mut self, sequences: &[f32], n: usize, horizon: usize) {
+        let m = self.model;
+        let (b, k) = (m.members(), self.scratch.particles);
+        let r = n.div_ceil(b);
+        let layout = self.history.layout();
+        let s = &mut *self.scratch;
+        let shared = Shared {
+            model: m,
+            packed: &s.packed,
+            sequences,
+            noise: &s.noise,
+            goals: self.goals,
+            cost: self.cost,
+            horizon,
+            particles: n,
+            per_candidate: k,
+            members: b,
+            rows: r,
+            obs_history: layout.obs_history,
+            action_history: layout.action_history,
+        };
+        // Contiguous slot ranges, at least MIN_ROWS_PER_PART slots each.
+        let slots = b * r;
+        let parts = s
+            .pool
+            .threads()
+            .min(slots.div_ceil(MIN_ROWS_PER_PART))
+            .max(1);
+        let mut bounds = [0usize; MAX_PARTS + 1];
+        for (p, v) in bounds.iter_mut().enumerate().take(parts + 1) {
+            *v = p * slots / parts;
+        }
+        let bounds = &bounds[..=parts];
+        let (dz, din, dout) = (m.latent_dims, m.input_dim(), 2 * m.output_dim());
+        let (ho, ha) = (
+            layout.obs_history * OBS_DIM,
+            layout.action_history * ACTION_DIM,
+        );
+        let mut current = split(&mut s.current, OBS_DIM, bounds).into_iter();
+        let mut obs_hist = split(&mut s.obs_hist, ho, bounds).into_iter();
+        let mut act_hist = split(&mut s.act_hist, ha, bounds).into_iter();
+        let mut cost = split(&mut s.cost, 1, bounds).into_iter();
+        let mut trail = split(&mut s.trail, horizon * OBS_DIM, bounds).into_iter();
+        let mut input = split(&mut s.input, din, bounds).into_iter();
+        let mut output = split(&mut s.output, dout, bounds).into_iter();
+        let mut blocks = s.blocks.iter_mut();
+        let z = &s.z;
+        let work: [Mutex<Option<Part>>; MAX_PARTS] = std::array::from_fn(|p| {
+            let part = (p < parts).then(|| {
+                let (first, len) = (bounds[p], bounds[p + 1] - bounds[p]);
+                Part {
+                    first,
+                    len,
+                    current: current.next().unwrap_or_default(),
+                    obs_hist: obs_hist.next().unwrap_or_default(),
+                    act_hist: act_hist.next().unwrap_or_default(),
+                    z: &z[first * dz..(first + len) * dz],
+                    cost: cost.next().unwrap_or_default(),
+                    trail: trail.next().unwrap_or_default(),
+                    input: input.next().unwrap_or_default(),
+                    output: output.next().unwrap_or_default(),
+                    block: blocks
+                        .next()
+                        .unwrap_or_else(|| unreachable!("a scratch per thread")),
+                }
+            });
+            Mutex::new(part)
+        });
+        s.pool.run(parts, &|p| {
+            // Each part's lock is taken once, by the one thread that runs it.
+            let mut guard = work[p].lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(part) = guard.as_mut() {
+                shared.roll(part);
+            }
+        });
+        s.forward_passes += horizon as u64;
+    }
+
+    /// The candidates' costs (mean over their particles, plus the action terms) and the
+    /// first candidate's mean path from the parts' results.
+    fn finish(&mut self, sequences: &[f32], costs: &mut [f32], horizon: usize) {
+        let s = &mut *self.scratch;
+        let k = s.particles;
+        let n = costs.len() * k;
+        let b = self.model.members();
+        let r = n.div_ceil(b);
+        let slot = |i: usize| (i % b) * r + i / b;
+        for (i, c) in s.particle_cost[..n].iter_mut().enumerate() {
+            *c = s.cost[slot(i)];
+        }
         s.path.clear();
-        s.path.push([start_buf[0], start_buf[1], start_buf[2]]);
+        s.path.push([s.start[0], s.start[1], s.start[2]]);
         for t in 0..horizon {
-            // Build the batch: particle i → member i % b, row i / b.
-            for i in 0..n {
-                let (member, row) = (i % b, i / b);
-                let x = &mut s.input[(member * r + row) * din..(member * r + row + 1) * din];
-                let cand = i / k;
-                let a = &sequences
-                    [(cand * horizon + t) * ACTION_DIM..(cand * horizon + t + 1) * ACTION_DIM];
-                x[..OBS_DIM].copy_from_slice(&s.current[i * OBS_DIM..(i + 1) * OBS_DIM]);
-                let mut o = OBS_DIM;
-                x[o..o + ho * OBS_DIM]
-                    .copy_from_slice(&s.obs_hist[i * ho * OBS_DIM..(i + 1) * ho * OBS_DIM]);
-                o += ho * OBS_DIM;
-                x[o..o + ha * ACTION_DIM]
-                    .copy_from_slice(&s.act_hist[i * ha * ACTION_DIM..(i + 1) * ha * ACTION_DIM]);
-                o += ha * ACTION_DIM;
-                x[o..o + ACTION_DIM].copy_from_slice(a);
-                o += ACTION_DIM;
-                x[o..o + dz].copy_from_slice(&s.z[i * dz..(i + 1) * dz]);
-                for (v, (mean, std)) in x
-                    .iter_mut()
-                    .zip(m.input_norm.mean.iter().zip(&m.input_norm.std))
-                {
-                    *v = (*v - mean) / std;
-                }
-            }
-            m.net.forward_parallel(
-                &s.input[..b * r * din],
-                r,
-                &mut s.output[..b * r * 2 * d],
-                &mut s.parallel,
-            );
-            s.forward_passes += 1;
-            // Sample each particle's next observation from its member's Gaussian.
-            for i in 0..n {
-                let (member, row) = (i % b, i / b);
-                let out = &s.output[(member * r + row) * 2 * d..(member * r + row + 1) * 2 * d];
-                let cand = i / k;
-                let a = &sequences
-                    [(cand * horizon + t) * ACTION_DIM..(cand * horizon + t + 1) * ACTION_DIM];
-                let cur = &mut s.current[i * OBS_DIM..(i + 1) * OBS_DIM];
-                let mut next = [0.0f32; OBS_DIM];
-                for j in 0..OBS_DIM.min(d) {
-                    let lv = m.bounds.bound(j, out[d + j]).0;
-                    let e: f32 = StandardNormal.sample(&mut *self.rng);
-                    let delta = (out[j] + e * (0.5 * lv).exp()) * m.target_norm.std[j]
-                        + m.target_norm.mean[j];
-                    next[j] = cur[j] + delta;
-                }
-                // Roll the particle's history forward.
-                if ho > 0 {
-                    let h = &mut s.obs_hist[i * ho * OBS_DIM..(i + 1) * ho * OBS_DIM];
-                    h.copy_within(0..(ho - 1) * OBS_DIM, OBS_DIM);
-                    h[..OBS_DIM].copy_from_slice(cur);
-                }
-                if ha > 0 {
-                    let h = &mut s.act_hist[i * ha * ACTION_DIM..(i + 1) * ha * ACTION_DIM];
-                    h.copy_within(0..(ha - 1) * ACTION_DIM, ACTION_DIM);
-                    h[..ACTION_DIM].copy_from_slice(a);
-                }
-                cur.copy_from_slice(&next);
-                let goal = self.goals[(t + 1).min(self.goals.len() - 1)];
-                s.cost[i] += self.cost.step(&next, &goal);
-            }
             let mut mean = [0.0f32; OBS_DIM];
             for i in 0..k {
-                for (m, c) in mean
-                    .iter_mut()
-                    .zip(&s.current[i * OBS_DIM..(i + 1) * OBS_DIM])
-                {
+                let tr = (slot(i) * horizon + t) * OBS_DIM;
+                for (m, c) in mean.iter_mut().zip(&s.trail[tr..tr + OBS_DIM]) {
                     *m += c / k as f32;
                 }
             }
             s.path.push(mean);
         }
         for (cand, c) in costs.iter_mut().enumerate() {
-            let particles = &s.cost[cand * k..(cand + 1) * k];
+            let particles = &s.particle_cost[cand * k..(cand + 1) * k];
             let mean = particles.iter().sum::<f32>() / k as f32;
             let seq = &sequences[cand * horizon * ACTION_DIM..(cand + 1) * horizon * ACTION_DIM];
             *c = mean + self.cost.actions(seq, &self.previous_action);
         }
+    }
+}
+
+impl Objective for ModelObjective<'_> {
+    fn evaluate(&mut self, sequences: &[f32], costs: &mut [f32]) {
+        let m = self.model;
+        let (pop, k) = (costs.len(), self.scratch.particles);
+        assert!(
+            pop <= self.scratch.population,
+            "population larger than the scratch"
+        );
+        let n = pop * k;
+        let horizon = sequences.len() / (pop * ACTION_DIM).max(1);
+        // Rows per member for this batch (a smaller population uses a tighter layout).
+        let b = m.members();
+        let r = n.div_ceil(b);
+        debug_assert!(r <= self.scratch.rows_per_member);
+        self.start(n, horizon);
+        self.roll(sequences, n, horizon);
+        self.finish(sequences, costs, horizon);
     }
 }

@@ -1,0 +1,116 @@
+//! The AVX2 + FMA f32 micro-kernel: a tile of up to [`MR`] rows × 16 (or 8) columns in 12
+//! ymm accumulators, bias + activation applied in registers, stored once.
+
+use std::arch::x86_64::*;
+
+use crate::inference::packed_layer::{Epilogue, Store};
+
+/// Rows per tile.
+pub const MR: usize = 6;
+/// Lanes per vector.
+pub const LANES: usize = 8;
+
+/// e^x on 8 lanes: the polynomial of [`crate::model::fast_exp::exp`] with FMAs, 2^n through
+/// the exponent bits.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn exp(x: __m256) -> __m256 {
+    let x = _mm256_min_ps(
+        _mm256_max_ps(x, _mm256_set1_ps(-87.3)),
+        _mm256_set1_ps(88.3),
+    );
+    let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm256_mul_ps(
+        x,
+        _mm256_set1_ps(std::f32::consts::LOG2_E),
+    ));
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_145_75), x);
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(1.428_606_8e-6), r);
+    let mut p = _mm256_set1_ps(0.001_388_889);
+    for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+    }
+    let scale = _mm256_slli_epi32::<23>(_mm256_add_epi32(
+        _mm256_cvtps_epi32(n),
+        _mm256_set1_epi32(127),
+    ));
+    _mm256_mul_ps(p, _mm256_castsi256_ps(scale))
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn activate(v: __m256, epilogue: Epilogue) -> __m256 {
+    match epilogue {
+        Epilogue::Linear => v,
+        Epilogue::Relu => _mm256_max_ps(v, _mm256_setzero_ps()),
+        Epilogue::Silu => {
+            let d = _mm256_add_ps(
+                _mm256_set1_ps(1.0),
+                exp(_mm256_sub_ps(_mm256_setzero_ps(), v)),
+            );
+            // rcp (12 bits) and one Newton step (≈ 2^−22).
+            let r = _mm256_rcp_ps(d);
+            let r = _mm256_mul_ps(r, _mm256_fnmadd_ps(d, r, _mm256_set1_ps(2.0)));
+            _mm256_mul_ps(v, r)
+        }
+    }
+}
+
+/// One tile: `M` rows of `a` (row stride `lda`) times a packed panel of `k` rows × 8·V
+/// columns, then bias, activation and a store of the first `cols` columns (f32 only).
+///
+/// # Safety
+/// The target has AVX2 and FMA; `a` holds `M` rows of `k` values, `panel` `k · 8 · V`,
+/// `bias` 8·V values, and `store` is f32 and addresses `M` rows of `cols` elements.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn tile<const M: usize, const V: usize>(
+    k: usize,
+    a: *const f32,
+    lda: usize,
+    panel: *const f32,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    let mut acc = [[_mm256_setzero_ps(); V]; M];
+    for kk in 0..k {
+        let mut b = [_mm256_setzero_ps(); V];
+        for (v, bv) in b.iter_mut().enumerate() {
+            // SAFETY: row kk of the panel is inside it.
+            *bv = unsafe { _mm256_loadu_ps(panel.add((kk * V + v) * LANES)) };
+        }
+        for (i, row) in acc.iter_mut().enumerate() {
+            // SAFETY: element (i, kk) of `a` is inside it.
+            let x = _mm256_set1_ps(unsafe { *a.add(i * lda + kk) });
+            for (r, &bv) in row.iter_mut().zip(&b) {
+                *r = _mm256_fmadd_ps(x, bv, *r);
+            }
+        }
+    }
+    let Store::F32 { ptr, ld } = store else {
+        debug_assert!(false, "bf16 layers run on AVX-512 only");
+        return;
+    };
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (i, row) in acc.iter().enumerate() {
+        for (v, &a) in row.iter().enumerate() {
+            let c0 = v * LANES;
+            if c0 >= cols {
+                break;
+            }
+            // SAFETY: the bias holds 8·V values; the masked store stays inside row i's
+            // `cols` columns.
+            unsafe {
+                let y = activate(_mm256_add_ps(a, _mm256_loadu_ps(bias.add(c0))), epilogue);
+                let out = ptr.add(i * ld + c0);
+                if cols - c0 >= LANES {
+                    _mm256_storeu_ps(out, y);
+                } else {
+                    let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32((cols - c0) as i32), lane);
+                    _mm256_maskstore_ps(out, mask, y);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! The AVX-512 f32 micro-kernel: a tile of up to [`MR`] rows × 32 (or 16) columns kept in 24
+//! zmm accumulators over the whole k loop, then bias + activation applied in registers and
+//! stored once (as f32, or rounded to bf16 for a bf16 layer that reads it next).
+
+use std::arch::x86_64::*;
+
+use crate::inference::packed_layer::{Epilogue, Store};
+
+/// Rows per tile.
+pub const MR: usize = 12;
+/// Lanes per vector.
+pub const LANES: usize = 16;
+
+/// e^x on 16 lanes: the polynomial of [`crate::model::fast_exp::exp`] with FMAs, 2^n by
+/// `vscalefps`.
+///
+/// # Safety
+/// Callable only where AVX-512F is available (the callers are AVX-512 kernels).
+#[target_feature(enable = "avx512f")]
+#[inline]
+pub fn exp(x: __m512) -> __m512 {
+    let x = _mm512_min_ps(
+        _mm512_max_ps(x, _mm512_set1_ps(-87.3)),
+        _mm512_set1_ps(88.3),
+    );
+    let n = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
+        _mm512_mul_ps(x, _mm512_set1_ps(std::f32::consts::LOG2_E)),
+    );
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693_145_75), x);
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(1.428_606_8e-6), r);
+    let mut p = _mm512_set1_ps(0.001_388_889);
+    for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
+        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
+    }
+    _mm512_scalef_ps(p, n)
+}
+
+/// The epilogue of one vector: bias, then the activation.
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn activate(v: __m512, epilogue: Epilogue) -> __m512 {
+    match epilogue {
+        Epilogue::Linear => v,
+        Epilogue::Relu => _mm512_max_ps(v, _mm512_setzero_ps()),
+        Epilogue::Silu => {
+            // v · 1/(1 + e^−v), the reciprocal by rcp14 and one Newton step (≈ 2^−23).
+            let d = _mm512_add_ps(
+                _mm512_set1_ps(1.0),
+                exp(_mm512_sub_ps(_mm512_setzero_ps(), v)),
+            );
+            let r = _mm512_rcp14_ps(d);
+            let r = _mm512_mul_ps(r, _mm512_fnmadd_ps(d, r, _mm512_set1_ps(2.0)));
+            _mm512_mul_ps(v, r)
+        }
+    }
+}
+
+/// f32 → bf16, round to nearest even (finite inputs), as `vcvtneps2bf16` would.
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn to_bf16(v: __m512) -> __m256i {
+    let bits = _mm512_castps_si512(v);
+    let odd = _mm512_and_si512(_mm512_srli_epi32::<16>(bits), _mm512_set1_epi32(1));
+    let rounded = _mm512_add_epi32(bits, _mm512_add_epi32(odd, _mm512_set1_epi32(0x7FFF)));
+    _mm512_cvtepi32_epi16(_mm512_srli_epi32::<16>(rounded))
+}
+
+/// Applies the epilogue to a tile's accumulators and stores the first `cols` columns of each
+/// row (`cols` ≤ 16·V).
+///
+/// # Safety
+/// The target has AVX-512F; `store` addresses `M` rows of at least `cols` elements.
+#[target_feature(enable = "avx512f")]
+#[inline]
+pub unsafe fn finish<const M: usize, const V: usize>(
+    acc: &[[__m512; V]; M],
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    // SAFETY (all blocks): the bias holds 16·V padded values; `store` covers the rows and
+    // the masked columns, as the caller guarantees.
+    let mut b = [_mm512_setzero_ps(); V];
+    for (v, bv) in b.iter_mut().enumerate() {
+        *bv = unsafe { _mm512_loadu_ps(bias.add(v * LANES)) };
+    }
+    for (i, row) in acc.iter().enumerate() {
+        for (v, &a) in row.iter().enumerate() {
+            let c0 = v * LANES;
+            if c0 >= cols {
+                break;
+            }
+            let mask: __mmask16 = if cols - c0 >= LANES {
+                0xFFFF
+            } else {
+                (1u16 << (cols - c0)) - 1
+            };
+            let y = activate(_mm512_add_ps(a, b[v]), epilogue);
+            match store {
+                Store::F32 { ptr, ld } => unsafe {
+                    _mm512_mask_storeu_ps(ptr.add(i * ld + c0), mask, y)
+                },
+                Store::Bf16 { ptr, ld } => unsafe {
+                    _mm256_mask_storeu_epi16(ptr.add(i * ld + c0).cast(), mask, to_bf16(y))
+                },
+            }
+        }
+    }
+}
+
+/// One tile: `M` rows of `a` (row stride `lda`) times a packed panel of `k` rows × 16·V
+/// columns, then [`finish`].
+///
+/// # Safety
+/// The target has AVX-512F; `a` holds `M` rows of `k` values, `panel` `k · 16 · V` values,
+/// and [`finish`]'s conditions hold.
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn tile<const M: usize, const V: usize>(
+    k: usize,
+    a: *const f32,
+    lda: usize,
+    panel: *const f32,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    let mut acc = [[_mm512_setzero_ps(); V]; M];
+    for kk in 0..k {
+        let mut b = [_mm512_setzero_ps(); V];
+        for (v, bv) in b.iter_mut().enumerate() {
+            // SAFETY: row kk of the panel is inside it.
+            *bv = unsafe { _mm512_loadu_ps(panel.add((kk * V + v) * LANES)) };
+        }
+        for (i, row) in acc.iter_mut().enumerate() {
+            // SAFETY: element (i, kk) of `a` is inside it.
+            let x = _mm512_set1_ps(unsafe { *a.add(i * lda + kk) });
+            for (r, &bv) in row.iter_mut().zip(&b) {
+                *r = _mm512_fmadd_ps(x, bv, *r);
+            }
+        }
+    }
+    // SAFETY: the caller's conditions.
+    unsafe { finish::<M, V>(&acc, bias, cols, epilogue, store) };
+}

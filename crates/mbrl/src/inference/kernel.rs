@@ -1,0 +1,163 @@
+//! [`Kernel`]: which inner loop the inference forward pass runs, chosen at run time from the
+//! CPU's features and overridable with `LF_KERNEL` so tests and benchmarks can pin each one.
+
+use std::fmt;
+
+/// The environment variable that pins a kernel (`auto`, or one of [`Kernel::name`]).
+pub const KERNEL_ENV: &str = "LF_KERNEL";
+
+/// An inference kernel. Each computes the same network; the f32 kernels differ from each
+/// other only in rounding (FMA, summation order within a dot product), the bf16 one by the
+/// stated tolerance (its middle layers round weights and activations to bf16).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// AVX-512 with the hidden-to-hidden layers in bf16 (AVX512-BF16 dot products, f32
+    /// accumulation); the first and the output layer stay f32 (the inputs' small changes and
+    /// the predicted deltas need f32's precision).
+    Avx512Bf16,
+    /// AVX-512F f32 micro-kernel (12 × 32 tiles), bias and activation fused into the store.
+    Avx512,
+    /// AVX2 + FMA f32 micro-kernel (6 × 16 tiles), bias and activation fused into the store.
+    Avx2,
+    /// matrixmultiply's sgemm on the unpacked weights and a scalar epilogue: any CPU.
+    Portable,
+}
+
+/// A kernel that could not be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KernelError {
+    /// The name is none of the kernels.
+    #[error("{KERNEL_ENV}={given}: unknown kernel (auto, avx512-bf16, avx512, avx2, portable)")]
+    Unknown {
+        /// What was asked for.
+        given: String,
+    },
+    /// The CPU lacks a feature the kernel needs.
+    #[error("{KERNEL_ENV}={kernel}: this CPU lacks {missing}")]
+    Unsupported {
+        /// The kernel asked for.
+        kernel: &'static str,
+        /// The missing CPU feature.
+        missing: &'static str,
+    },
+}
+
+impl Kernel {
+    /// Every kernel, fastest first.
+    pub const ALL: [Kernel; 4] = [
+        Kernel::Avx512Bf16,
+        Kernel::Avx512,
+        Kernel::Avx2,
+        Kernel::Portable,
+    ];
+
+    /// The kernel's name (as `LF_KERNEL` takes it).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Avx512Bf16 => "avx512-bf16",
+            Kernel::Avx512 => "avx512",
+            Kernel::Avx2 => "avx2",
+            Kernel::Portable => "portable",
+        }
+    }
+
+    /// Whether it computes in f32 throughout.
+    pub fn is_f32(self) -> bool {
+        self != Kernel::Avx512Bf16
+    }
+
+    /// The first CPU feature this kernel needs that this CPU lacks (`None`: it runs here).
+    pub fn missing_feature(self) -> Option<&'static str> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let needs: &[(&str, bool)] = match self {
+                Kernel::Avx512Bf16 => &[
+                    ("avx512f", std::is_x86_feature_detected!("avx512f")),
+                    ("avx512bf16", std::is_x86_feature_detected!("avx512bf16")),
+                ],
+                Kernel::Avx512 => &[("avx512f", std::is_x86_feature_detected!("avx512f"))],
+                Kernel::Avx2 => &[
+                    ("avx2", std::is_x86_feature_detected!("avx2")),
+                    ("fma", std::is_x86_feature_detected!("fma")),
+                ],
+                Kernel::Portable => &[],
+            };
+            needs.iter().find(|(_, has)| !has).map(|(name, _)| *name)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        match self {
+            Kernel::Portable => None,
+            Kernel::Avx512Bf16 | Kernel::Avx512 => Some("avx512f"),
+            Kernel::Avx2 => Some("avx2"),
+        }
+    }
+
+    /// The fastest f32 kernel this CPU runs. Automatic choice stays f32: the bf16 kernel
+    /// changes results (within the tolerance its tests state), so it is asked for by name.
+    pub fn detect() -> Kernel {
+        Kernel::ALL
+            .into_iter()
+            .filter(|k| k.is_f32())
+            .find(|k| k.missing_feature().is_none())
+            .unwrap_or(Kernel::Portable)
+    }
+
+    /// The kernel `setting` names (`None`, empty or `auto`: [`Kernel::detect`]).
+    pub fn select(setting: Option<&str>) -> Result<Kernel, KernelError> {
+        let given = setting.map(str::trim).unwrap_or("");
+        if given.is_empty() || given == "auto" {
+            return Ok(Kernel::detect());
+        }
+        let kernel = Kernel::ALL
+            .into_iter()
+            .find(|k| k.name() == given)
+            .ok_or_else(|| KernelError::Unknown {
+                given: given.to_owned(),
+            })?;
+        match kernel.missing_feature() {
+            Some(missing) => Err(KernelError::Unsupported {
+                kernel: kernel.name(),
+                missing,
+            }),
+            None => Ok(kernel),
+        }
+    }
+
+    /// The kernel `LF_KERNEL` names, or the detected one when it is unset.
+    pub fn from_env() -> Result<Kernel, KernelError> {
+        Kernel::select(std::env::var(KERNEL_ENV).ok().as_deref())
+    }
+}
+
+impl fmt::Display for Kernel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_auto_detects() {
+        for k in Kernel::ALL {
+            match Kernel::select(Some(k.name())) {
+                Ok(got) => assert_eq!(got, k),
+                Err(KernelError::Unsupported { kernel, .. }) => assert_eq!(kernel, k.name()),
+                Err(e) => panic!("{e}"),
+            }
+        }
+        assert_eq!(Kernel::select(None), Ok(Kernel::detect()));
+        assert_eq!(Kernel::select(Some(" auto ")), Ok(Kernel::detect()));
+        assert!(Kernel::detect().is_f32());
+        assert_eq!(Kernel::select(Some("portable")), Ok(Kernel::Portable));
+    }
+
+    #[test]
+    fn an_unknown_name_is_an_error_that_names_it() {
+        let e = Kernel::select(Some("avx1024")).unwrap_err();
+        assert!(e.to_string().contains("LF_KERNEL=avx1024"), "{e}");
+    }
+}

@@ -1,0 +1,399 @@
+//! [`PackedLayer`]: one layer's weights for all members, laid out once for a kernel (column
+//! panels as wide as its tile, k-major inside a panel, padded with zeros), and the loop that
+//! runs the kernel's tiles over a block of rows.
+
+use crate::inference::kernel::Kernel;
+use crate::inference::portable;
+use crate::model::ensemble_mlp::{Activation, Layer};
+
+/// What the store of a layer applies after bias.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Epilogue {
+    /// Nothing (the output layer).
+    Linear,
+    /// x · sigmoid(x).
+    Silu,
+    /// max(0, x).
+    Relu,
+}
+
+impl From<Activation> for Epilogue {
+    fn from(a: Activation) -> Self {
+        match a {
+            Activation::Silu => Epilogue::Silu,
+            Activation::Relu => Epilogue::Relu,
+        }
+    }
+}
+
+/// Where a tile writes: row-major with row stride `ld` elements.
+#[derive(Debug, Clone, Copy)]
+pub enum Store {
+    /// f32 values.
+    F32 {
+        /// First element.
+        ptr: *mut f32,
+        /// Row stride.
+        ld: usize,
+    },
+    /// bf16 values (the input of a bf16 layer).
+    Bf16 {
+        /// First element.
+        ptr: *mut u16,
+        /// Row stride.
+        ld: usize,
+    },
+}
+
+impl Store {
+    /// The same store moved `rows` rows and `cols` columns on.
+    ///
+    /// # Safety
+    /// The result stays inside the buffer the store addresses.
+    unsafe fn offset(self, rows: usize, cols: usize) -> Store {
+        // SAFETY: the caller's condition.
+        unsafe {
+            match self {
+                Store::F32 { ptr, ld } => Store::F32 {
+                    ptr: ptr.add(rows * ld + cols),
+                    ld,
+                },
+                Store::Bf16 { ptr, ld } => Store::Bf16 {
+                    ptr: ptr.add(rows * ld + cols),
+                    ld,
+                },
+            }
+        }
+    }
+}
+
+/// The number format of a layer's weights and input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// f32 weights in panels of `lanes`-wide vectors (the portable kernel: row-major).
+    F32,
+    /// bf16 weights in k-pairs; the layer reads bf16 activations.
+    Bf16,
+}
+
+/// A layer packed for one kernel.
+#[derive(Debug, Clone)]
+pub struct PackedLayer {
+    kernel: Kernel,
+    /// Input width.
+    pub in_dim: usize,
+    /// Output width.
+    pub out_dim: usize,
+    format: Format,
+    // (first column, width) of each panel; widths are one or two vectors.
+    panels: Vec<(usize, usize)>,
+    padded_out: usize,
+    member_len: usize,
+    f32_weights: Vec<f32>,
+    bf16_weights: Vec<u16>,
+    /// Bias per member, padded to the panels' width.
+    bias: Vec<f32>,
+}
+
+/// f32 → bf16, round to nearest even (the kernels' rounding of activations).
+pub fn bf16(x: f32) -> u16 {
+    let bits = x.to_bits();
+    ((bits + 0x7FFF + ((bits >> 16) & 1)) >> 16) as u16
+}
+
+fn lanes(kernel: Kernel) -> usize {
+    match kernel {
+        Kernel::Avx512Bf16 | Kernel::Avx512 => 16,
+        Kernel::Avx2 => 8,
+        Kernel::Portable => 1,
+    }
+}
+
+impl PackedLayer {
+    /// Packs the layer `l` of `members` members for `kernel` in `format` (bf16 only on the
+    /// bf16 kernel and for an even input width).
+    pub fn pack(l: &Layer, members: usize, kernel: Kernel, format: Format) -> Self {
+        let (din, dout) = (l.in_dim, l.out_dim);
+        let lanes = lanes(kernel);
+        let mut panels = Vec::new();
+        if kernel == Kernel::Portable {
+            panels.push((0, dout));
+        } else {
+            let mut c = 0;
+            while c < dout {
+                let w = if dout - c > lanes { 2 * lanes } else { lanes };
+                panels.push((c, w));
+                c += w;
+            }
+        }
+        let padded_out = panels.iter().map(|p| p.1).sum::<usize>();
+        let member_len = din * padded_out;
+        let at = |m: usize, k: usize, c: usize| {
+            if c < dout && k < din {
+                l.weights[(m * din + k) * dout + c]
+            } else {
+                0.0
+            }
+        };
+        let mut f32_weights = Vec::new();
+        let mut bf16_weights = Vec::new();
+        for m in 0..members {
+            for &(c0, w) in &panels {
+                match format {
+                    Format::F32 => {
+                        for k in 0..din {
+                            f32_weights.extend((c0..c0 + w).map(|c| at(m, k, c)));
+                        }
+                    }
+                    Format::Bf16 => {
+                        for kp in 0..din / 2 {
+                            for c in c0..c0 + w {
+                                bf16_weights.push(bf16(at(m, 2 * kp, c)));
+                                bf16_weights.push(bf16(at(m, 2 * kp + 1, c)));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut bias = vec![0.0; members * padded_out];
+        for m in 0..members {
+            bias[m * padded_out..m * padded_out + dout]
+                .copy_from_slice(&l.bias[m * dout..(m + 1) * dout]);
+        }
+        Self {
+            kernel,
+            in_dim: din,
+            out_dim: dout,
+            format,
+            panels,
+            padded_out,
+            member_len,
+            f32_weights,
+            bf16_weights,
+            bias,
+        }
+    }
+
+    /// The layer's format.
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    /// Member `member`'s bias (padded).
+    pub fn bias(&self, member: usize) -> &[f32] {
+        &self.bias[member * self.padded_out..(member + 1) * self.padded_out]
+    }
+
+    /// Padded output width (what a bias for [`PackedLayer::run`] must hold).
+    pub fn padded_out(&self) -> usize {
+        self.padded_out
+    }
+
+    /// Runs `n` rows through member `member`: `input` is f32 (`n × in_dim`, row stride
+    /// `in_dim`) for an f32 layer, `input_bf16` for a bf16 one; `bias` is the padded bias
+    /// to add (the member's own, or one with a shared part of the input folded in).
+    ///
+    /// # Safety
+    /// `store` addresses `n` rows of `out_dim` elements, in bf16 only on the bf16 kernel.
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn run(
+        &self,
+        member: usize,
+        input: &[f32],
+        input_bf16: &[u16],
+        n: usize,
+        bias: &[f32],
+        epilogue: Epilogue,
+        store: Store,
+    ) {
+        assert!(bias.len() >= self.padded_out, "bias width");
+        match self.format {
+            Format::F32 => assert!(input.len() >= n * self.in_dim, "input size"),
+            Format::Bf16 => assert!(input_bf16.len() >= n * self.in_dim, "input size"),
+        }
+        let base = member * self.member_len;
+        let mut offset = base;
+        for &(c0, w) in &self.panels {
+            // SAFETY: the panel's weights, the bias's columns c0.. and the input rows are
+            // inside their buffers (asserted above, and by packing); the store's by the
+            // caller's condition.
+            unsafe {
+                let bias = bias.as_ptr().add(c0);
+                let cols = w.min(self.out_dim - c0);
+                let store = store.offset(0, c0);
+                match (self.kernel, self.format) {
+                    (Kernel::Portable, _) => portable::layer(
+                        n,
+                        self.in_dim,
+                        self.out_dim,
+                        input,
+                        &self.f32_weights[base..base + self.member_len],
+                        bias,
+                        epilogue,
+                        store,
+                    ),
+                    #[cfg(target_arch = "x86_64")]
+                    (Kernel::Avx2, Format::F32) => {
+                        let panel = self.f32_weights.as_ptr().add(offset);
+                        tiles_avx2(
+                            n,
+                            self.in_dim,
+                            input.as_ptr(),
+                            panel,
+                            w,
+                            bias,
+                            cols,
+                            epilogue,
+                            store,
+                        )
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::F32) => {
+                        let panel = self.f32_weights.as_ptr().add(offset);
+                        tiles_avx512(
+                            n,
+                            self.in_dim,
+                            input.as_ptr(),
+                            panel,
+                            w,
+                            bias,
+                            cols,
+                            epilogue,
+                            store,
+                        )
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::Bf16) => {
+                        let panel = self.bf16_weights.as_ptr().add(offset);
+                        tiles_bf16(
+                            n,
+                            self.in_dim,
+                            input_bf16.as_ptr(),
+                            panel,
+                            w,
+                            bias,
+                            cols,
+                            epilogue,
+                            store,
+                        )
+                    }
+                    #[cfg(not(target_arch = "x86_64"))]
+                    _ => unreachable!("only the portable kernel is selectable off x86_64"),
+                }
+            }
+            offset += self.in_dim * w;
+        }
+    }
+}
+
+/// Dispatches a tile to its `M` (rows, 1..=MR) and `V` (vectors per row, 1 or 2) instance.
+macro_rules! tile_rows {
+    ($tile:ident, $mr:expr, $m:expr, $v:expr, $($arg:expr),*) => {{
+        macro_rules! inst {
+            ($vv:literal) => {
+                match $m {
+                    1 => $tile::<1, $vv>($($arg),*),
+                    2 => $tile::<2, $vv>($($arg),*),
+                    3 => $tile::<3, $vv>($($arg),*),
+                    4 => $tile::<4, $vv>($($arg),*),
+                    5 => $tile::<5, $vv>($($arg),*),
+                    6 => $tile::<6, $vv>($($arg),*),
+                    7 => $tile::<7, $vv>($($arg),*),
+                    8 => $tile::<8, $vv>($($arg),*),
+                    9 => $tile::<9, $vv>($($arg),*),
+                    10 => $tile::<10, $vv>($($arg),*),
+                    11 => $tile::<11, $vv>($($arg),*),
+                    _ => $tile::<12, $vv>($($arg),*),
+                }
+            };
+        }
+        debug_assert!((1..=$mr).contains(&$m));
+        if $v == 2 { inst!(2) } else { inst!(1) }
+    }};
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tiles_avx512(
+    n: usize,
+    k: usize,
+    a: *const f32,
+    panel: *const f32,
+    width: usize,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    use crate::inference::avx512::{tile, LANES, MR};
+    let v = width / LANES;
+    let mut i0 = 0;
+    while i0 < n {
+        let m = MR.min(n - i0);
+        // SAFETY: rows i0..i0+m of the input and the store (the caller's conditions).
+        unsafe {
+            let a = a.add(i0 * k);
+            let s = store.offset(i0, 0);
+            tile_rows!(tile, MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
+        }
+        i0 += m;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tiles_bf16(
+    n: usize,
+    k: usize,
+    a: *const u16,
+    panel: *const u16,
+    width: usize,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    use crate::inference::avx512::{LANES, MR};
+    use crate::inference::avx512_bf16::tile;
+    let v = width / LANES;
+    let mut i0 = 0;
+    while i0 < n {
+        let m = MR.min(n - i0);
+        // SAFETY: as in `tiles_avx512`.
+        unsafe {
+            let a = a.add(i0 * k);
+            let s = store.offset(i0, 0);
+            tile_rows!(tile, MR, m, v, k / 2, a, k, panel, bias, cols, epilogue, s);
+        }
+        i0 += m;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tiles_avx2(
+    n: usize,
+    k: usize,
+    a: *const f32,
+    panel: *const f32,
+    width: usize,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    use crate::inference::avx2::{tile, LANES, MR};
+    let v = width / LANES;
+    let mut i0 = 0;
+    while i0 < n {
+        let m = MR.min(n - i0);
+        // SAFETY: as in `tiles_avx512`.
+        unsafe {
+            let a = a.add(i0 * k);
+            let s = store.offset(i0, 0);
+            tile_rows!(tile, MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
+        }
+        i0 += m;
+    }
+}

@@ -1,0 +1,162 @@
+//! The TS∞ rollout of one part of the batch over the whole horizon: build the network's
+//! input rows, run them through the packed network, sample each particle's next observation
+//! from its member's Gaussian, roll its histories and add its cost. Each part of a
+//! [`crate::planning::model_objective::ModelObjective`] evaluation owns a contiguous range of
+//! batch slots (and so of every per-slot buffer), so the parts run on the worker pool with
+//! no sharing but read-only inputs.
+//!
+//! Slots are member-major: slot `member · r + row` holds particle `row · B + member`, which
+//! keeps one member for the whole horizon. The sampling noise is drawn before the parts run,
+//! in particle order, so results do not depend on how the batch is split.
+
+use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble};
+use crate::model::history::{ACTION_DIM, OBS_DIM};
+use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use crate::planning::cost::TrackingCost;
+use crate::planning::paths::Point;
+
+/// What every part reads.
+pub(crate) struct Shared<'a> {
+    pub model: &'a ProbabilisticEnsemble,
+    pub packed: &'a PackedEnsemble,
+    /// Candidate sequences, `population × horizon × ACTION_DIM`.
+    pub sequences: &'a [f32],
+    /// Standard normal noise, `horizon × particles × OBS_DIM` in particle order.
+    pub noise: &'a [f32],
+    pub goals: &'a [Point],
+    pub cost: &'a TrackingCost,
+    pub horizon: usize,
+    /// Particles in all, particles per candidate, members, rows per member.
+    pub particles: usize,
+    pub per_candidate: usize,
+    pub members: usize,
+    pub rows: usize,
+    /// History lengths (observations, actions).
+    pub obs_history: usize,
+    pub action_history: usize,
+}
+
+/// One part's slots `[first, first + len)` and its slices of the per-slot buffers.
+pub(crate) struct Part<'a> {
+    pub first: usize,
+    pub len: usize,
+    pub current: &'a mut [f32],
+    pub obs_hist: &'a mut [f32],
+    pub act_hist: &'a mut [f32],
+    pub z: &'a [f32],
+    pub cost: &'a mut [f32],
+    /// Each slot's predicted observations, `horizon × OBS_DIM` per slot.
+    pub trail: &'a mut [f32],
+    pub input: &'a mut [f32],
+    pub output: &'a mut [f32],
+    pub block: &'a mut BlockScratch,
+}
+
+impl Shared<'_> {
+    /// The particle in `slot`, if the slot holds one (the last rows of a member may not).
+    pub fn particle(&self, slot: usize) -> Option<usize> {
+        let (member, row) = (slot / self.rows, slot % self.rows);
+        let i = row * self.members + member;
+        (i < self.particles).then_some(i)
+    }
+
+    /// Rolls the part's particles over the horizon.
+    pub fn roll(&self, p: &mut Part) {
+        for t in 0..self.horizon {
+            self.build_inputs(p, t);
+            self.forward(p);
+            self.step(p, t);
+        }
+    }
+
+    fn action(&self, i: usize, t: usize) -> &[f32] {
+        let c = i / self.per_candidate;
+        let at = (c * self.horizon + t) * ACTION_DIM;
+        &self.sequences[at..at + ACTION_DIM]
+    }
+
+    /// Normalised input rows for step `t`: observation, histories, action, z.
+    fn build_inputs(&self, p: &mut Part, t: usize) {
+        let m = self.model;
+        let (din, dz) = (m.input_dim(), m.latent_dims);
+        let (ho, ha) = (self.obs_history * OBS_DIM, self.action_history * ACTION_DIM);
+        for s in 0..p.len {
+            let Some(i) = self.particle(p.first + s) else {
+                continue;
+            };
+            let x = &mut p.input[s * din..(s + 1) * din];
+            x[..OBS_DIM].copy_from_slice(&p.current[s * OBS_DIM..(s + 1) * OBS_DIM]);
+            let mut o = OBS_DIM;
+            x[o..o + ho].copy_from_slice(&p.obs_hist[s * ho..(s + 1) * ho]);
+            o += ho;
+            x[o..o + ha].copy_from_slice(&p.act_hist[s * ha..(s + 1) * ha]);
+            o += ha;
+            x[o..o + ACTION_DIM].copy_from_slice(self.action(i, t));
+            o += ACTION_DIM;
+            x[o..o + dz].copy_from_slice(&p.z[s * dz..(s + 1) * dz]);
+            for (v, (mean, std)) in x
+                .iter_mut()
+                .zip(m.input_norm.mean.iter().zip(&m.input_norm.std))
+            {
+                *v = (*v - mean) / std;
+            }
+        }
+    }
+
+    /// The part's rows through the network, one member's run of slots at a time (slots
+    /// without a particle skipped).
+    fn forward(&self, p: &mut Part) {
+        let (din, dout) = (self.model.input_dim(), 2 * self.model.output_dim());
+        let mut s = p.first;
+        let end = p.first + p.len;
+        while s < end {
+            let member = s / self.rows;
+            let used = self.particles.saturating_sub(member).div_ceil(self.members);
+            let stop = end.min(member * self.rows + used);
+            if s < stop {
+                let (a, n) = (s - p.first, stop - s);
+                let x = &p.input[a * din..(a + n) * din];
+                let y = &mut p.output[a * dout..(a + n) * dout];
+                self.packed.forward_rows(member, x, n, y, p.block);
+            }
+            s = end.min((member + 1) * self.rows);
+        }
+    }
+
+    /// Samples every particle's next observation, rolls its histories, adds its cost.
+    fn step(&self, p: &mut Part, t: usize) {
+        let m = self.model;
+        let d = m.output_dim();
+        let (ho, ha) = (self.obs_history * OBS_DIM, self.action_history * ACTION_DIM);
+        let goal = self.goals[(t + 1).min(self.goals.len() - 1)];
+        for s in 0..p.len {
+            let Some(i) = self.particle(p.first + s) else {
+                continue;
+            };
+            let out = &p.output[s * 2 * d..(s + 1) * 2 * d];
+            let noise = &self.noise[(t * self.particles + i) * OBS_DIM..];
+            let cur = &mut p.current[s * OBS_DIM..(s + 1) * OBS_DIM];
+            let mut next = [0.0f32; OBS_DIM];
+            for j in 0..OBS_DIM.min(d) {
+                let lv = m.bounds.log_var(j, out[d + j]);
+                let delta = (out[j] + noise[j] * (0.5 * lv).exp()) * m.target_norm.std[j]
+                    + m.target_norm.mean[j];
+                next[j] = cur[j] + delta;
+            }
+            if ho > 0 {
+                let h = &mut p.obs_hist[s * ho..(s + 1) * ho];
+                h.copy_within(0..ho - OBS_DIM, OBS_DIM);
+                h[..OBS_DIM].copy_from_slice(cur);
+            }
+            if ha > 0 {
+                let h = &mut p.act_hist[s * ha..(s + 1) * ha];
+                h.copy_within(0..ha - ACTION_DIM, ACTION_DIM);
+                h[..ACTION_DIM].copy_from_slice(self.action(i, t));
+            }
+            cur.copy_from_slice(&next);
+            let tr = (s * self.horizon + t) * OBS_DIM;
+            p.trail[tr..tr + OBS_DIM].copy_from_slice(&next);
+            p.cost[s] += self.cost.step(&next, &goal);
+        }
+    }
+}
