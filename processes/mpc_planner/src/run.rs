@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
+use mbrl::inference::kernel::{Kernel, KERNEL_ENV};
 use mbrl::model::history::normalise_obs;
 use mbrl::model::latent::Gaussian;
 use mbrl::model::model_file::ModelFile;
@@ -79,6 +80,10 @@ pub struct PlannerConfig {
     /// The dither after each task change (`controller = "latent"`; off by default).
     #[serde(default)]
     pub probe: ProbeConfig,
+    /// The rollouts' inference kernel: `auto` (the fastest f32 kernel this CPU runs) or one
+    /// of `avx512-bf16`, `avx512`, `avx2`, `portable`. `LF_KERNEL`, when set, overrides it.
+    #[serde(default = "d_kernel")]
+    pub kernel: String,
     /// Join the path at the waypoint nearest the payload (`mpc_planner --rejoin`, a restart
     /// while the drone flies), not at its start. Not a mission key.
     #[serde(skip)]
@@ -111,6 +116,9 @@ fn d_sigma() -> [f32; 3] {
 }
 fn d_blind() -> f64 {
     5.0
+}
+fn d_kernel() -> String {
+    "auto".to_owned()
 }
 
 impl PlannerConfig {
@@ -152,6 +160,10 @@ impl PlannerConfig {
                 format!("horizon in 1..={MAX_HORIZON}, population and particles ≥ 1")
             ));
         }
+        if let Err(e) = Kernel::select(Some(&cfg.kernel)) {
+            bail!(mission.invalid("mpc_planner.kernel", e.to_string()));
+        }
+        cfg.inference_kernel()?;
         if let Err(e) = cfg.probe.check() {
             bail!(mission.invalid("mpc_planner.probe", e));
         }
@@ -164,6 +176,16 @@ impl PlannerConfig {
             ));
         }
         Ok(cfg)
+    }
+
+    /// The inference kernel: `LF_KERNEL` if set, else the `kernel` key.
+    pub fn inference_kernel(&self) -> anyhow::Result<Kernel> {
+        let setting = std::env::var(KERNEL_ENV).ok();
+        match Kernel::from_env() {
+            Ok(Some(k)) => Ok(k),
+            Ok(None) => Ok(Kernel::select(Some(&self.kernel))?),
+            Err(e) => bail!("{KERNEL_ENV}={}: {e}", setting.unwrap_or_default()),
+        }
     }
 }
 
@@ -239,6 +261,15 @@ fn controller(
         seed,
     );
     mpc.budget = budget;
+    mpc.kernel = cfg.inference_kernel()?;
+    let kernel = mpc.prepare();
+    tracing::info!(
+        %kernel,
+        detected = %Kernel::detect(),
+        population = cfg.population,
+        particles = cfg.particles,
+        "rollouts on the {kernel} inference kernel"
+    );
     if kind == ControllerKind::Latent && cfg.probe.duration_s > 0.0 {
         mpc.probe = Some(Probe::new(cfg.probe, CONTROL_PERIOD_NS as f32 * 1e-9));
     }

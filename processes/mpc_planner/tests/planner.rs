@@ -84,3 +84,37 @@ fn an_observation_stamped_in_the_future_makes_the_planner_hover_not_plan() {
         .success());
     drop((obs, cmds, bus));
 }
+
+#[test]
+fn an_unknown_inference_kernel_is_refused_naming_the_key_or_the_variable() {
+    let tmp = TempDir::new("planner_kernel").unwrap();
+    let domain = DomainGuard::new("planner_kernel");
+    let prefix = domain.prefix().to_owned();
+    let mission = |kernel: &str| {
+        let dir = tmp.path().join(kernel);
+        std::fs::create_dir_all(&dir).unwrap();
+        let body = format!(
+            "[mpc_planner]\ncontroller = \"pid\"\npath = \"circle\"\nkernel = \"{kernel}\"\n"
+        );
+        write_mission(&dir, &prefix, &body).unwrap()
+    };
+    let run = |config: &std::path::Path, env: Option<&str>| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_mpc_planner"));
+        cmd.arg("--config").arg(config).arg("--prefix").arg(&prefix);
+        match env {
+            Some(v) => cmd.env("LF_KERNEL", v),
+            None => cmd.env_remove("LF_KERNEL"),
+        };
+        let out = cmd.output().unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let from_key = run(&mission("avx1024"), None);
+    assert!(
+        from_key.contains("mpc_planner.kernel") && from_key.contains("avx1024"),
+        "{from_key}"
+    );
+    // The variable overrides the key, and its own error names it.
+    let from_env = run(&mission("auto"), Some("sse9"));
+    assert!(from_env.contains("LF_KERNEL=sse9"), "{from_env}");
+}

@@ -27,13 +27,13 @@ pub enum Kernel {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum KernelError {
     /// The name is none of the kernels.
-    #[error("{KERNEL_ENV}={given}: unknown kernel (auto, avx512-bf16, avx512, avx2, portable)")]
+    #[error("unknown kernel {given:?} (auto, avx512-bf16, avx512, avx2, portable)")]
     Unknown {
         /// What was asked for.
         given: String,
     },
     /// The CPU lacks a feature the kernel needs.
-    #[error("{KERNEL_ENV}={kernel}: this CPU lacks {missing}")]
+    #[error("the {kernel} kernel needs {missing}, which this CPU lacks")]
     Unsupported {
         /// The kernel asked for.
         kernel: &'static str,
@@ -123,9 +123,12 @@ impl Kernel {
         }
     }
 
-    /// The kernel `LF_KERNEL` names, or the detected one when it is unset.
-    pub fn from_env() -> Result<Kernel, KernelError> {
-        Kernel::select(std::env::var(KERNEL_ENV).ok().as_deref())
+    /// The kernel `LF_KERNEL` names (`Ok(None)` when it is unset).
+    pub fn from_env() -> Result<Option<Kernel>, KernelError> {
+        std::env::var(KERNEL_ENV)
+            .ok()
+            .map(|v| Kernel::select(Some(&v)))
+            .transpose()
     }
 }
 
@@ -158,6 +161,6 @@ mod tests {
     #[test]
     fn an_unknown_name_is_an_error_that_names_it() {
         let e = Kernel::select(Some("avx1024")).unwrap_err();
-        assert!(e.to_string().contains("LF_KERNEL=avx1024"), "{e}");
+        assert!(e.to_string().contains("\"avx1024\""), "{e}");
     }
 }

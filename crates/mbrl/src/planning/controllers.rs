@@ -182,8 +182,8 @@ pub struct MpcController {
     pub budget: Option<std::time::Duration>,
     /// The dither after a task change, added to the command it records and returns.
     pub probe: Option<Probe>,
-    /// The inference kernel of the rollouts (set before the first plan, which packs the
-    /// network for it); [`Kernel::detect`] unless set.
+    /// The inference kernel of the rollouts (set before [`MpcController::prepare`] or the
+    /// first plan, which pack the network for it); [`Kernel::detect`] unless set.
     pub kernel: Kernel,
 }
 
@@ -232,6 +232,20 @@ impl MpcController {
     /// Which controller this is.
     pub fn kind(&self) -> ControllerKind {
         self.kind
+    }
+
+    /// Packs the network for [`MpcController::kernel`] and starts the rollout threads now
+    /// rather than in the first plan (which would then miss its period); returns the kernel.
+    pub fn prepare(&mut self) -> Kernel {
+        let pop = self.cem.config().population;
+        let history = HistoryWindow::new(self.layout, [0.0; 3]);
+        let (model, particles, threads, kernel) =
+            (&self.model, self.particles, self.threads, self.kernel);
+        self.scratch
+            .get_or_insert_with(|| {
+                RolloutScratch::new(model, &history, pop, particles, threads, kernel)
+            })
+            .kernel()
     }
 }
 
