@@ -12,13 +12,11 @@ pub const MR: usize = 12;
 pub const LANES: usize = 16;
 
 /// e^x on 16 lanes: the polynomial of [`crate::model::fast_exp::exp`] with FMAs, 2^n by
-/// `vscalefps`.
-///
-/// # Safety
-/// Callable only where AVX-512F is available (the callers are AVX-512 kernels).
-#[target_feature(enable = "avx512f")]
+/// `vscalefps`; `LOW`: degree 4 (relative error 4e-5, for values rounded to bf16 next,
+/// whose own rounding is 2e-3).
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
-pub fn exp(x: __m512) -> __m512 {
+fn exp<const LOW: bool>(x: __m512) -> __m512 {
     let x = _mm512_min_ps(
         _mm512_max_ps(x, _mm512_set1_ps(-87.3)),
         _mm512_set1_ps(88.3),
@@ -28,35 +26,49 @@ pub fn exp(x: __m512) -> __m512 {
     );
     let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693_145_75), x);
     let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(1.428_606_8e-6), r);
-    let mut p = _mm512_set1_ps(0.001_388_889);
-    for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
-    }
+    let p = if LOW {
+        let mut p = _mm512_set1_ps(0.041_666_668);
+        for c in [0.166_666_67, 0.5, 1.0, 1.0] {
+            p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
+        }
+        p
+    } else {
+        let mut p = _mm512_set1_ps(0.001_388_889);
+        for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
+            p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
+        }
+        p
+    };
     _mm512_scalef_ps(p, n)
 }
 
-/// The epilogue of one vector: bias, then the activation.
-#[target_feature(enable = "avx512f")]
+/// The activation of one vector; `LOW`: to 1e-4 (for a bf16 store).
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
-fn activate(v: __m512, epilogue: Epilogue) -> __m512 {
+fn activate<const LOW: bool>(v: __m512, epilogue: Epilogue) -> __m512 {
     match epilogue {
         Epilogue::Linear => v,
         Epilogue::Relu => _mm512_max_ps(v, _mm512_setzero_ps()),
         Epilogue::Silu => {
-            // v · 1/(1 + e^−v), the reciprocal by rcp14 and one Newton step (≈ 2^−23).
+            // v · 1/(1 + e^−v), the reciprocal by rcp14 (2^−14) and, for f32, one Newton
+            // step (≈ 2^−23).
             let d = _mm512_add_ps(
                 _mm512_set1_ps(1.0),
-                exp(_mm512_sub_ps(_mm512_setzero_ps(), v)),
+                exp::<LOW>(_mm512_sub_ps(_mm512_setzero_ps(), v)),
             );
             let r = _mm512_rcp14_ps(d);
-            let r = _mm512_mul_ps(r, _mm512_fnmadd_ps(d, r, _mm512_set1_ps(2.0)));
+            let r = if LOW {
+                r
+            } else {
+                _mm512_mul_ps(r, _mm512_fnmadd_ps(d, r, _mm512_set1_ps(2.0)))
+            };
             _mm512_mul_ps(v, r)
         }
     }
 }
 
 /// f32 → bf16, round to nearest even (finite inputs), as `vcvtneps2bf16` would.
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
 fn to_bf16(v: __m512) -> __m256i {
     let bits = _mm512_castps_si512(v);
@@ -69,8 +81,8 @@ fn to_bf16(v: __m512) -> __m256i {
 /// row (`cols` ≤ 16·V).
 ///
 /// # Safety
-/// The target has AVX-512F; `store` addresses `M` rows of at least `cols` elements.
-#[target_feature(enable = "avx512f")]
+/// The target has AVX-512F, BW and VL; `store` addresses `M` rows of at least `cols` elements.
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
 pub unsafe fn finish<const M: usize, const V: usize>(
     acc: &[[__m512; V]; M],
@@ -85,25 +97,30 @@ pub unsafe fn finish<const M: usize, const V: usize>(
     for (v, bv) in b.iter_mut().enumerate() {
         *bv = unsafe { _mm512_loadu_ps(bias.add(v * LANES)) };
     }
-    for (i, row) in acc.iter().enumerate() {
-        for (v, &a) in row.iter().enumerate() {
-            let c0 = v * LANES;
-            if c0 >= cols {
-                break;
+    let mask = |c0: usize| -> __mmask16 {
+        if cols - c0 >= LANES {
+            0xFFFF
+        } else {
+            (1u16 << (cols - c0)) - 1
+        }
+    };
+    match store {
+        Store::F32 { ptr, ld } => {
+            for (i, row) in acc.iter().enumerate() {
+                for (v, &a) in row.iter().enumerate().take(cols.div_ceil(LANES)) {
+                    let c0 = v * LANES;
+                    let y = activate::<false>(_mm512_add_ps(a, b[v]), epilogue);
+                    unsafe { _mm512_mask_storeu_ps(ptr.add(i * ld + c0), mask(c0), y) };
+                }
             }
-            let mask: __mmask16 = if cols - c0 >= LANES {
-                0xFFFF
-            } else {
-                (1u16 << (cols - c0)) - 1
-            };
-            let y = activate(_mm512_add_ps(a, b[v]), epilogue);
-            match store {
-                Store::F32 { ptr, ld } => unsafe {
-                    _mm512_mask_storeu_ps(ptr.add(i * ld + c0), mask, y)
-                },
-                Store::Bf16 { ptr, ld } => unsafe {
-                    _mm256_mask_storeu_epi16(ptr.add(i * ld + c0).cast(), mask, to_bf16(y))
-                },
+        }
+        Store::Bf16 { ptr, ld } => {
+            for (i, row) in acc.iter().enumerate() {
+                for (v, &a) in row.iter().enumerate().take(cols.div_ceil(LANES)) {
+                    let c0 = v * LANES;
+                    let y = to_bf16(activate::<true>(_mm512_add_ps(a, b[v]), epilogue));
+                    unsafe { _mm256_mask_storeu_epi16(ptr.add(i * ld + c0).cast(), mask(c0), y) };
+                }
             }
         }
     }
@@ -113,9 +130,9 @@ pub unsafe fn finish<const M: usize, const V: usize>(
 /// columns, then [`finish`].
 ///
 /// # Safety
-/// The target has AVX-512F; `a` holds `M` rows of `k` values, `panel` `k · 16 · V` values,
+/// The target has AVX-512F, BW and VL; `a` holds `M` rows of `k` values, `panel` `k · 16 · V` values,
 /// and [`finish`]'s conditions hold.
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn tile<const M: usize, const V: usize>(
     k: usize,

@@ -12,9 +12,9 @@ use crate::inference::packed_layer::{Epilogue, Store};
 /// then the f32 epilogue.
 ///
 /// # Safety
-/// The target has AVX-512F and AVX512-BF16; `a` holds `M` rows of `2 · kpairs` values,
+/// The target has AVX-512F, BW, VL and BF16; `a` holds `M` rows of `2 · kpairs` values,
 /// `panel` `kpairs · 32 · V` values, and [`finish`]'s conditions hold.
-#[target_feature(enable = "avx512f,avx512bf16")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512bf16")]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn tile<const M: usize, const V: usize>(
     kpairs: usize,

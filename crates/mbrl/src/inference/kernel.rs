@@ -15,7 +15,8 @@ pub enum Kernel {
     /// accumulation); the first and the output layer stay f32 (the inputs' small changes and
     /// the predicted deltas need f32's precision).
     Avx512Bf16,
-    /// AVX-512F f32 micro-kernel (12 × 32 tiles), bias and activation fused into the store.
+    /// AVX-512 (F, BW, VL) f32 micro-kernel (12 × 32 tiles), bias and activation fused into
+    /// the store.
     Avx512,
     /// AVX2 + FMA f32 micro-kernel (6 × 16 tiles), bias and activation fused into the store.
     Avx2,
@@ -73,9 +74,15 @@ impl Kernel {
             let needs: &[(&str, bool)] = match self {
                 Kernel::Avx512Bf16 => &[
                     ("avx512f", std::is_x86_feature_detected!("avx512f")),
+                    ("avx512bw", std::is_x86_feature_detected!("avx512bw")),
+                    ("avx512vl", std::is_x86_feature_detected!("avx512vl")),
                     ("avx512bf16", std::is_x86_feature_detected!("avx512bf16")),
                 ],
-                Kernel::Avx512 => &[("avx512f", std::is_x86_feature_detected!("avx512f"))],
+                Kernel::Avx512 => &[
+                    ("avx512f", std::is_x86_feature_detected!("avx512f")),
+                    ("avx512bw", std::is_x86_feature_detected!("avx512bw")),
+                    ("avx512vl", std::is_x86_feature_detected!("avx512vl")),
+                ],
                 Kernel::Avx2 => &[
                     ("avx2", std::is_x86_feature_detected!("avx2")),
                     ("fma", std::is_x86_feature_detected!("fma")),

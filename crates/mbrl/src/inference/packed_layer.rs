@@ -175,6 +175,26 @@ impl PackedLayer {
         }
     }
 
+    /// Packs only the input rows `rows` of layer `l` (in that order), in f32: the layer as
+    /// it acts on those inputs alone, the others' contribution left to the bias.
+    pub fn pack_rows(l: &Layer, members: usize, kernel: Kernel, rows: &[usize]) -> Self {
+        let (din, dout) = (l.in_dim, l.out_dim);
+        let mut weights = Vec::with_capacity(members * rows.len() * dout);
+        for m in 0..members {
+            for &r in rows {
+                let at = (m * din + r) * dout;
+                weights.extend_from_slice(&l.weights[at..at + dout]);
+            }
+        }
+        let sub = Layer {
+            in_dim: rows.len(),
+            out_dim: dout,
+            weights,
+            bias: l.bias.clone(),
+        };
+        Self::pack(&sub, members, kernel, Format::F32)
+    }
+
     /// The layer's format.
     pub fn format(&self) -> Format {
         self.format

@@ -10,4 +10,5 @@ pub mod paths;
 pub mod probe;
 pub mod random_shooting;
 mod rollout;
+pub mod shared_inputs;
 pub mod waypoints;

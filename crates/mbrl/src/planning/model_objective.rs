@@ -27,6 +27,7 @@ use crate::planning::cost::TrackingCost;
 use crate::planning::objective::Objective;
 use crate::planning::paths::Point;
 use crate::planning::rollout::{Part, Shared};
+use crate::planning::shared_inputs::SharedInputs;
 
 /// Most parts a rollout is split into (one per thread).
 const MAX_PARTS: usize = 8;
@@ -59,6 +60,8 @@ pub struct RolloutScratch {
     packed: PackedEnsemble,
     pool: WorkerPool,
     blocks: Vec<BlockScratch>,
+    // The first layer split into its shared and varying inputs, for the last horizon.
+    inputs: Option<SharedInputs>,
     /// Forward passes run (horizon steps evaluated; for diagnostics and tests).
     pub forward_passes: u64,
     // Mean over particles of candidate 0's predicted observations, step by step.
@@ -128,6 +131,7 @@ impl RolloutScratch {
                 .collect(),
             packed,
             pool,
+            inputs: None,
             forward_passes: 0,
             path: Vec::with_capacity(16),
         }
@@ -224,9 +228,16 @@ impl ModelObjective<'_> {
         let r = n.div_ceil(b);
         let layout = self.history.layout();
         let s = &mut *self.scratch;
+        let kernel = s.packed.kernel();
+        let inputs = match &mut s.inputs {
+            Some(i) if i.horizon() == horizon => i,
+            slot => slot.insert(SharedInputs::new(m, layout, horizon, kernel)),
+        };
+        inputs.fold(m, &s.start);
         let shared = Shared {
             model: m,
             packed: &s.packed,
+            inputs,
             sequences,
             noise: &s.noise,
             goals: self.goals,

@@ -14,11 +14,14 @@ use crate::model::history::{ACTION_DIM, OBS_DIM};
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
 use crate::planning::paths::Point;
+use crate::planning::shared_inputs::SharedInputs;
 
 /// What every part reads.
 pub(crate) struct Shared<'a> {
     pub model: &'a ProbabilisticEnsemble,
     pub packed: &'a PackedEnsemble,
+    /// The first layer's split per step (rows carry only the varying inputs).
+    pub inputs: &'a SharedInputs,
     /// Candidate sequences, `population × horizon × ACTION_DIM`.
     pub sequences: &'a [f32],
     /// Standard normal noise, `horizon × particles × OBS_DIM` in particle order.
@@ -64,7 +67,7 @@ impl Shared<'_> {
     pub fn roll(&self, p: &mut Part) {
         for t in 0..self.horizon {
             self.build_inputs(p, t);
-            self.forward(p);
+            self.forward(p, t);
             self.step(p, t);
         }
     }
@@ -75,38 +78,44 @@ impl Shared<'_> {
         &self.sequences[at..at + ACTION_DIM]
     }
 
-    /// Normalised input rows for step `t`: observation, histories, action, z.
+    /// Normalised input rows for step `t`: only the columns that vary between particles
+    /// (the others are in the step's folded bias), in [`SharedInputs`]' order.
     fn build_inputs(&self, p: &mut Part, t: usize) {
         let m = self.model;
-        let (din, dz) = (m.input_dim(), m.latent_dims);
+        let dz = m.latent_dims;
         let (ho, ha) = (self.obs_history * OBS_DIM, self.action_history * ACTION_DIM);
+        let (oh, ah, act) = (OBS_DIM, OBS_DIM + ho, OBS_DIM + ho + ha);
+        let varying = &self.inputs.step(t).varying;
+        let w = varying.len();
+        let norm = &m.input_norm;
         for s in 0..p.len {
             let Some(i) = self.particle(p.first + s) else {
                 continue;
             };
-            let x = &mut p.input[s * din..(s + 1) * din];
-            x[..OBS_DIM].copy_from_slice(&p.current[s * OBS_DIM..(s + 1) * OBS_DIM]);
-            let mut o = OBS_DIM;
-            x[o..o + ho].copy_from_slice(&p.obs_hist[s * ho..(s + 1) * ho]);
-            o += ho;
-            x[o..o + ha].copy_from_slice(&p.act_hist[s * ha..(s + 1) * ha]);
-            o += ha;
-            x[o..o + ACTION_DIM].copy_from_slice(self.action(i, t));
-            o += ACTION_DIM;
-            x[o..o + dz].copy_from_slice(&p.z[s * dz..(s + 1) * dz]);
-            for (v, (mean, std)) in x
-                .iter_mut()
-                .zip(m.input_norm.mean.iter().zip(&m.input_norm.std))
-            {
-                *v = (*v - mean) / std;
+            let action = self.action(i, t);
+            let x = &mut p.input[s * w..(s + 1) * w];
+            for (v, &c) in x.iter_mut().zip(varying) {
+                let raw = if c < oh {
+                    p.current[s * OBS_DIM + c]
+                } else if c < ah {
+                    p.obs_hist[s * ho + c - oh]
+                } else if c < act {
+                    p.act_hist[s * ha + c - ah]
+                } else if c < act + ACTION_DIM {
+                    action[c - act]
+                } else {
+                    p.z[s * dz + c - act - ACTION_DIM]
+                };
+                *v = (raw - norm.mean[c]) / norm.std[c];
             }
         }
     }
 
     /// The part's rows through the network, one member's run of slots at a time (slots
     /// without a particle skipped).
-    fn forward(&self, p: &mut Part) {
-        let (din, dout) = (self.model.input_dim(), 2 * self.model.output_dim());
+    fn forward(&self, p: &mut Part, t: usize) {
+        let step = self.inputs.step(t);
+        let (din, dout) = (step.varying.len(), 2 * self.model.output_dim());
         let mut s = p.first;
         let end = p.first + p.len;
         while s < end {
@@ -117,7 +126,9 @@ impl Shared<'_> {
                 let (a, n) = (s - p.first, stop - s);
                 let x = &p.input[a * din..(a + n) * din];
                 let y = &mut p.output[a * dout..(a + n) * dout];
-                self.packed.forward_rows(member, x, n, y, p.block);
+                let base = step.base(member);
+                self.packed
+                    .forward_rows_with(member, &step.layer, base, x, n, y, p.block);
             }
             s = end.min((member + 1) * self.rows);
         }
