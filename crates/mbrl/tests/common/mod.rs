@@ -56,6 +56,15 @@ pub fn trained_latent_model(
     layout: HistoryLayout,
     members: usize,
 ) -> (ProbabilisticEnsemble, Transitions) {
+    trained_latent_model_with(layout, members, vec![96, 96])
+}
+
+/// [`trained_latent_model`] with other hidden layers.
+pub fn trained_latent_model_with(
+    layout: HistoryLayout,
+    members: usize,
+    hidden: Vec<usize>,
+) -> (ProbabilisticEnsemble, Transitions) {
     let mut eps = episodes(0, 16, 120, 1);
     eps.extend(episodes(1, 16, 120, 2));
     let data = transitions(layout, &eps);
@@ -63,7 +72,7 @@ pub fn trained_latent_model(
     let mut model = ProbabilisticEnsemble::new(
         members,
         layout.feature_dim() + 1,
-        vec![96, 96],
+        hidden,
         3,
         Activation::Silu,
         || rng.random(),
