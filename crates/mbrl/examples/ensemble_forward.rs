@@ -2,13 +2,14 @@
 //! log-variance of a 3-D delta), SiLU, `rows` rows per member, through the planner's packed
 //! inference path.
 //!
-//! `cargo run --release -p mbrl --example ensemble_forward -- --rows 10000 [--kernel K]`
+//! `cargo run --release -p mbrl --example ensemble_forward -- --rows 10000 [--kernel K]
+//! [--sizes 200,1000] [--threads 2]`
 //!
 //! `--kernel` (or `LF_KERNEL`): `auto` (the detected f32 kernel), a kernel's name, or `all`
-//! (every kernel this CPU runs, side by side). Prints the kernel(s), a table (1 and 2
-//! threads; 200, 1,000, 2,000 and 10,000 rows, and `--rows`) and, last,
-//! `BENCH ensemble_forward kernel=… rows=… ms=… gflops=…` for `--rows` on 2 threads with the
-//! first kernel.
+//! (every kernel this CPU runs, side by side). Prints the kernel(s), a table (`--threads`,
+//! default 1 and 2; `--sizes`, default 200, 1,000, 2,000 and 10,000 rows, and `--rows`) and,
+//! last, `BENCH ensemble_forward kernel=… rows=… ms=… gflops=…` for `--rows` on the most
+//! threads with the first kernel.
 
 use std::time::Instant;
 
@@ -66,11 +67,21 @@ fn kernels(setting: &str) -> Result<Vec<Kernel>, Box<dyn std::error::Error>> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut rows = 10_000usize;
     let mut kernel = std::env::var(KERNEL_ENV).unwrap_or_else(|_| "auto".to_owned());
+    let mut sizes = vec![200, 1_000, 2_000, 10_000];
+    let mut thread_counts = vec![1, 2];
+    let list = |s: Option<String>, what: &str| -> Result<Vec<usize>, String> {
+        let s = s.ok_or(format!("{what} needs a list such as 1,2"))?;
+        s.split(',')
+            .map(|v| v.trim().parse().map_err(|e| format!("{what} {v:?}: {e}")))
+            .collect()
+    };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--rows" => rows = args.next().ok_or("--rows needs a count")?.parse()?,
             "--kernel" => kernel = args.next().ok_or("--kernel needs a name")?,
+            "--sizes" => sizes = list(args.next(), "--sizes")?,
+            "--threads" => thread_counts = list(args.next(), "--threads")?,
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
@@ -101,7 +112,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:>12} {:>8} {:>8} {:>10} {:>10} {:>10}",
         "kernel", "rows", "threads", "p50 ms", "p99 ms", "GFLOP/s"
     );
-    let mut sizes = vec![200, 1_000, 2_000, 10_000];
     if !sizes.contains(&rows) {
         sizes.push(rows);
     }
@@ -109,10 +119,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for &r in &sizes {
         for &k in &kernels {
             let packed = PackedEnsemble::new(&net, k);
-            for threads in [1, 2] {
+            for &threads in &thread_counts {
                 let (p50, p99, gflops) = measure(&net, &packed, r, threads);
                 println!("{k:>12} {r:>8} {threads:>8} {p50:>10.3} {p99:>10.3} {gflops:>10.1}");
-                if r == rows && threads == 2 && last.is_none() {
+                let most = thread_counts.iter().max() == Some(&threads);
+                if r == rows && most && last.is_none() {
                     last = Some((k, p50, gflops));
                 }
             }

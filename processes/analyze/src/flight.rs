@@ -87,6 +87,8 @@ pub struct Flight {
     pub latents: Vec<LatentPoint>,
     /// Plan times in ms.
     pub plan_ms: Vec<f64>,
+    /// Plans the time budget cut short (fewer iterations than configured).
+    pub plans_cut_short: usize,
     /// The last missed-deadline count each process reported.
     pub missed_by_process: BTreeMap<String, u64>,
     /// Ticks at which the true payload was outside the image.
@@ -161,6 +163,7 @@ impl Flight {
                     t if t == PLAN_DIAGNOSTICS.info.name => {
                         let d: PlanDiagnostics = decode(m.data, path)?;
                         flight.plan_ms.push(f64::from(d.plan_time_ms));
+                        flight.plans_cut_short += usize::from(d.budget_exhausted != 0);
                     }
                     t if t == HEALTH.info.name => {
                         let h: Health = decode(m.data, path)?;
@@ -336,6 +339,8 @@ pub struct FlightSummary {
     pub missed_by_process: BTreeMap<String, u64>,
     /// Plan time p50 and p99 in ms.
     pub plan_ms: Option<(f64, f64)>,
+    /// Plans in all, and those the time budget cut short.
+    pub plans: (usize, usize),
 }
 
 /// The latent figures of one task epoch.
@@ -504,6 +509,7 @@ impl FlightSummary {
                 .unwrap_or(0),
             missed_by_process: flight.missed_by_process.clone(),
             plan_ms: (!p.is_empty()).then(|| (percentile(p, 0.5), percentile(p, 0.99))),
+            plans: (p.len(), flight.plans_cut_short),
         }
     }
 
@@ -516,7 +522,7 @@ impl FlightSummary {
         let epochs: Vec<String> = self.epochs.iter().map(EpochFigures::json).collect();
         let phases: Vec<String> = self.phase_error_px.iter().map(|s| num(*s)).collect();
         format!(
-            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"phase_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{},\"epochs\":[{}]}}",
+            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"phase_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{},\"plans\":{},\"plans_cut_short\":{},\"epochs\":[{}]}}",
             log.display().to_string(),
             self.ticks,
             num(self.tracking_error_px),
@@ -532,6 +538,8 @@ impl FlightSummary {
             self.missed_deadlines,
             num(self.plan_ms.map(|p| p.0)),
             num(self.plan_ms.map(|p| p.1)),
+            self.plans.0,
+            self.plans.1,
             epochs.join(","),
         )
     }
@@ -686,7 +694,11 @@ impl fmt::Display for FlightSummary {
         }
         writeln!(f)?;
         match self.plan_ms {
-            Some((p50, p99)) => writeln!(f, "plan time:        p50 {p50:.1} ms, p99 {p99:.1} ms"),
+            Some((p50, p99)) => writeln!(
+                f,
+                "plan time:        p50 {p50:.1} ms, p99 {p99:.1} ms; {} of {} plans cut short by the budget",
+                self.plans.1, self.plans.0
+            ),
             None => writeln!(f, "plan time:        -"),
         }
     }

@@ -42,7 +42,7 @@ fn activate(v: __m256, epilogue: Epilogue) -> __m256 {
     match epilogue {
         Epilogue::Linear => v,
         Epilogue::Relu => _mm256_max_ps(v, _mm256_setzero_ps()),
-        Epilogue::Silu => {
+        Epilogue::Silu | Epilogue::SiluBf16 => {
             let d = _mm256_add_ps(
                 _mm256_set1_ps(1.0),
                 exp(_mm256_sub_ps(_mm256_setzero_ps(), v)),

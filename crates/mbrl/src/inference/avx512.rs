@@ -49,7 +49,7 @@ fn activate<const LOW: bool>(v: __m512, epilogue: Epilogue) -> __m512 {
     match epilogue {
         Epilogue::Linear => v,
         Epilogue::Relu => _mm512_max_ps(v, _mm512_setzero_ps()),
-        Epilogue::Silu => {
+        Epilogue::Silu | Epilogue::SiluBf16 => {
             // v · 1/(1 + e^−v), the reciprocal by rcp14 (2^−14) and, for f32, one Newton
             // step (≈ 2^−23).
             let d = _mm512_add_ps(
@@ -105,6 +105,15 @@ pub unsafe fn finish<const M: usize, const V: usize>(
         }
     };
     match store {
+        Store::F32 { ptr, ld } if epilogue == Epilogue::SiluBf16 => {
+            for (i, row) in acc.iter().enumerate() {
+                for (v, &a) in row.iter().enumerate().take(cols.div_ceil(LANES)) {
+                    let c0 = v * LANES;
+                    let y = activate::<true>(_mm512_add_ps(a, b[v]), epilogue);
+                    unsafe { _mm512_mask_storeu_ps(ptr.add(i * ld + c0), mask(c0), y) };
+                }
+            }
+        }
         Store::F32 { ptr, ld } => {
             for (i, row) in acc.iter().enumerate() {
                 for (v, &a) in row.iter().enumerate().take(cols.div_ceil(LANES)) {

@@ -59,7 +59,10 @@ impl PackedEnsemble {
             members: shape.members,
             input_dim: shape.input_dim,
             output_dim: shape.output_dim,
-            activation: shape.activation.into(),
+            activation: match shape.activation.into() {
+                Epilogue::Silu if kernel == Kernel::Avx512Bf16 => Epilogue::SiluBf16,
+                other => other,
+            },
             layers,
             widest: shape.widths().into_iter().max().unwrap_or(0),
             block_rows: if kernel == Kernel::Portable {

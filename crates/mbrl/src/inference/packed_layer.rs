@@ -13,6 +13,9 @@ pub enum Epilogue {
     Linear,
     /// x · sigmoid(x).
     Silu,
+    /// x · sigmoid(x) to 1e-4 (the bf16 kernel's hidden layers, whose error is bf16's 2e-3;
+    /// the f32 kernels compute it as [`Epilogue::Silu`]).
+    SiluBf16,
     /// max(0, x).
     Relu,
 }

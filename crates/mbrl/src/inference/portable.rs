@@ -61,7 +61,7 @@ pub unsafe fn layer(
             let z = *v + b;
             *v = match epilogue {
                 Epilogue::Linear => z,
-                Epilogue::Silu => z / (1.0 + fast_exp::exp(-z)),
+                Epilogue::Silu | Epilogue::SiluBf16 => z / (1.0 + fast_exp::exp(-z)),
                 Epilogue::Relu => z.max(0.0),
             };
         }

@@ -34,14 +34,6 @@ impl LogVarBounds {
         }
     }
 
-    /// The bounded log-variance of a raw output in dimension `d` (what [`LogVarBounds::bound`]
-    /// gives first, without its derivatives: the planner's rollouts need only this).
-    #[inline]
-    pub fn log_var(&self, d: usize, raw: f32) -> f32 {
-        let (max, min) = (self.max[d], self.min[d]);
-        min + softplus(max - softplus(max - raw) - min)
-    }
-
     /// The bounded log-variance of a raw output in dimension `d`, with its derivatives with
     /// respect to the raw value, the upper and the lower bound.
     #[inline]
@@ -55,6 +47,42 @@ impl LogVarBounds {
         let s2 = sigmoid(b);
         // lv = min + sp(max − sp(max − raw) − min)
         (lv, s2 * s1, s2 * (1.0 - s1), 1.0 - s2)
+    }
+}
+
+/// The bounded standard deviation e^{lv/2} of a raw output, in a form without logarithms
+/// for the planner's sampling (the rollouts need σ, not lv). With sp(x) = ln(1 + eˣ) and
+/// lv = min + sp(max − sp(max − raw) − min):
+/// e^{lv/2} = e^{min/2} · √(1 + e^{max−min} / (1 + e^{max−raw})): one exponential.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SigmaBounds {
+    max: Vec<f32>,
+    // e^{min/2} and e^{max−min} per dimension (f64 while computing: the spread can be large).
+    scale: Vec<f32>,
+    spread: Vec<f32>,
+}
+
+impl SigmaBounds {
+    /// The form for `bounds`.
+    pub fn new(bounds: &LogVarBounds) -> Self {
+        let pairs = bounds.max.iter().zip(&bounds.min);
+        Self {
+            max: bounds.max.clone(),
+            scale: pairs
+                .clone()
+                .map(|(_, &min)| (0.5 * f64::from(min)).exp() as f32)
+                .collect(),
+            spread: pairs
+                .map(|(&max, &min)| (f64::from(max) - f64::from(min)).exp().min(1e30) as f32)
+                .collect(),
+        }
+    }
+
+    /// σ = e^{lv/2} in dimension `d` for the raw output `raw`.
+    #[inline]
+    pub fn sigma(&self, d: usize, raw: f32) -> f32 {
+        let e = crate::model::fast_exp::exp(self.max[d] - raw);
+        self.scale[d] * (1.0 + self.spread[d] / (1.0 + e)).sqrt()
     }
 }
 
@@ -147,4 +175,28 @@ pub fn value_nll(
         -psi * inv_sigma,
         0.5 * (1.0 - psi * r) * dlv_raw,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_log_free_sigma_matches_the_bounded_log_variance() {
+        let bounds = LogVarBounds {
+            max: vec![0.5, -1.0, 3.0],
+            min: vec![-10.0, -12.0, -30.0],
+        };
+        let s = SigmaBounds::new(&bounds);
+        let mut worst: f32 = 0.0;
+        for d in 0..3 {
+            let mut raw = -60.0f32;
+            while raw < 60.0 {
+                let want = (0.5 * bounds.bound(d, raw).0).exp();
+                worst = worst.max((s.sigma(d, raw) - want).abs() / want);
+                raw += 0.173;
+            }
+        }
+        assert!(worst < 2e-6, "worst relative error {worst:e}");
+    }
 }

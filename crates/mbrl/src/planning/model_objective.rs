@@ -20,6 +20,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::inference::kernel::Kernel;
 use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble, MIN_ROWS_PER_PART};
 use crate::inference::worker_pool::WorkerPool;
+use crate::model::gaussian_nll::SigmaBounds;
 use crate::model::history::{HistoryWindow, ACTION_DIM, OBS_DIM};
 use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
@@ -62,6 +63,8 @@ pub struct RolloutScratch {
     blocks: Vec<BlockScratch>,
     // The first layer split into its shared and varying inputs, for the last horizon.
     inputs: Option<SharedInputs>,
+    // The σ bounds' log-free form (the model is frozen while planning).
+    sigma: SigmaBounds,
     /// Forward passes run (horizon steps evaluated; for diagnostics and tests).
     pub forward_passes: u64,
     // Mean over particles of candidate 0's predicted observations, step by step.
@@ -132,6 +135,7 @@ impl RolloutScratch {
             packed,
             pool,
             inputs: None,
+            sigma: SigmaBounds::new(&model.bounds),
             forward_passes: 0,
             path: Vec::with_capacity(16),
         }
@@ -238,6 +242,7 @@ impl ModelObjective<'_> {
             model: m,
             packed: &s.packed,
             inputs,
+            sigma: &s.sigma,
             sequences,
             noise: &s.noise,
             goals: self.goals,

@@ -10,6 +10,7 @@
 //! in particle order, so results do not depend on how the batch is split.
 
 use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble};
+use crate::model::gaussian_nll::SigmaBounds;
 use crate::model::history::{ACTION_DIM, OBS_DIM};
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
@@ -22,6 +23,8 @@ pub(crate) struct Shared<'a> {
     pub packed: &'a PackedEnsemble,
     /// The first layer's split per step (rows carry only the varying inputs).
     pub inputs: &'a SharedInputs,
+    /// The model's σ bounds in their log-free form.
+    pub sigma: &'a SigmaBounds,
     /// Candidate sequences, `population × horizon × ACTION_DIM`.
     pub sequences: &'a [f32],
     /// Standard normal noise, `horizon × particles × OBS_DIM` in particle order.
@@ -149,9 +152,9 @@ impl Shared<'_> {
             let cur = &mut p.current[s * OBS_DIM..(s + 1) * OBS_DIM];
             let mut next = [0.0f32; OBS_DIM];
             for j in 0..OBS_DIM.min(d) {
-                let lv = m.bounds.log_var(j, out[d + j]);
-                let delta = (out[j] + noise[j] * (0.5 * lv).exp()) * m.target_norm.std[j]
-                    + m.target_norm.mean[j];
+                let sigma = self.sigma.sigma(j, out[d + j]);
+                let delta =
+                    (out[j] + noise[j] * sigma) * m.target_norm.std[j] + m.target_norm.mean[j];
                 next[j] = cur[j] + delta;
             }
             if ho > 0 {

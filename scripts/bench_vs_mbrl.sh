@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# Usage: scripts/bench_vs_mbrl.sh [--kernel K] [--out FILE]
+# The planner against mbrl-lib (PyTorch, CPU, 2 threads) and against the same ensemble in
+# plain PyTorch under torch.compile, side by side in one invocation: the references
+# ../shared/bench/mbrl_lib_bench.py and ../shared/bench/torch_compile_bench.py, and ours
+# (crates/mbrl examples plan_step --preset all and ensemble_forward at 200, 1,000, 2,000 and
+# 10,000 rows per member, 2 threads), run alternately, twice. Each side's better round counts
+# (a shared VM's neighbours slow either side at random); both rounds' ratios are printed.
+# --kernel: ours, `auto` (the planner's default, the detected f32 kernel), a kernel's name,
+# or `both` (auto and avx512-bf16, where the CPU has it: the BENCH line is the first's).
+# Prints a table of ratios (our speed / theirs) and as its last line
+#   BENCH vs_mbrl kernel=<k> forward2k=<r> forward10k=<r> released=<r> default=<r> pets=<r>
+#     compiled200=<r> compiled1000=<r> compiled2000=<r>
+# (one line). The venv (torch, mbrl-lib and its dependencies from PyPI, several GB) is made
+# once in ${LF_BENCH_VENV:-~/.cache/latent-flight/mbrl-venv}, outside the repository.
+# The committed results/bench_vs_mbrl.md is scripts/bench_vs_mbrl.sh --kernel both --out results/bench_vs_mbrl.md
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+kernel=auto
+out=""
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --kernel) kernel="$2"; shift 2 ;;
+        --out) out="$2"; shift 2 ;;
+        *) echo "bench_vs_mbrl.sh: unknown argument $1" >&2; exit 2 ;;
+    esac
+done
+bench="$root/../shared/bench"
+[ -f "$bench/mbrl_lib_bench.py" ] || { echo "bench_vs_mbrl.sh: $bench/mbrl_lib_bench.py not found" >&2; exit 1; }
+venv="${LF_BENCH_VENV:-$HOME/.cache/latent-flight/mbrl-venv}"
+if ! "$venv/bin/python" -c "import torch, mbrl" 2>/dev/null; then
+    echo "bench_vs_mbrl.sh: making the reference venv in $venv (once; the torch wheel is large)..." >&2
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install --quiet torch numpy gymnasium tqdm omegaconf hydra-core termcolor matplotlib
+    "$venv/bin/pip" install --quiet --no-deps mbrl
+fi
+echo "bench_vs_mbrl.sh: building (cargo build --release -p mbrl --examples)..." >&2
+cargo build --release -p mbrl --examples --quiet
+kernels="$kernel"
+if [ "$kernel" = both ]; then
+    kernels=auto
+    if target/release/examples/ensemble_forward --kernel avx512-bf16 --sizes 1 --threads 1 --rows 1 >/dev/null 2>&1; then
+        kernels="auto avx512-bf16"
+    fi
+fi
+logs="$(mktemp -d)"
+trap 'rm -rf "$logs"' EXIT
+for round in 1 2; do
+    echo "bench_vs_mbrl.sh: round $round: mbrl-lib..." >&2
+    "$venv/bin/python" "$bench/mbrl_lib_bench.py" 2 > "$logs/mbrl.$round"
+    echo "bench_vs_mbrl.sh: round $round: ours..." >&2
+    for k in $kernels; do
+        target/release/examples/plan_step --preset all --kernel "$k" > "$logs/plan.$k.$round"
+        target/release/examples/ensemble_forward --kernel "$k" --threads 2 --rows 2000 \
+            --sizes 200,1000,2000,10000 > "$logs/forward.$k.$round"
+    done
+    echo "bench_vs_mbrl.sh: round $round: torch.compile..." >&2
+    "$venv/bin/python" "$bench/torch_compile_bench.py" > "$logs/compile.$round"
+done
+python3 - "$logs" "$out" $kernels <<'PY'
+import re, sys, platform, subprocess
+logs, out, kernels = sys.argv[1], sys.argv[2], sys.argv[3:]
+def read(name):
+    return open(f"{logs}/{name}").read()
+def theirs(r):
+    t = read(f"mbrl.{r}")
+    fwd = {int(m[0]): float(m[1]) for m in re.findall(r"rows/member=(\d+): ([\d.]+) ms", t)}
+    plan = {int(m[0]): float(m[1]) for m in re.findall(r"CEM plan pop=(\d+) .*?median ([\d.]+) ms", t)}
+    c = read(f"compile.{r}")
+    comp = {int(m[0]): float(m[1]) for m in re.findall(r"rows/member=(\d+) compile: ([\d.]+) ms", c)}
+    return {"forward2k": fwd[2000], "forward10k": fwd[10000], "released": plan[50],
+            "default": plan[200], "pets": plan[500], "compiled200": comp[200],
+            "compiled1000": comp[1000], "compiled2000": comp[2000]}, t.splitlines()[0]
+def ours(k, r):
+    p = read(f"plan.{k}.{r}")
+    name = re.search(r"kernels: (\S+)", p).group(1).rstrip(",")
+    plan = {m[0]: (float(m[1]), float(m[2])) for m in
+            re.findall(r"^\s*\S+\s+(released|default|pets)\s+\d+\s+\d+\s+\d+\s+([\d.]+)\s+([\d.]+)", p, re.M)}
+    f = read(f"forward.{k}.{r}")
+    fwd = {int(m[0]): float(m[1]) for m in re.findall(r"^\s*\S+\s+(\d+)\s+2\s+([\d.]+)", f, re.M)}
+    return name, {"forward2k": fwd[2000], "forward10k": fwd[10000], "released": plan["released"][0],
+            "default": plan["default"][0], "pets": plan["pets"][0], "compiled200": fwd[200],
+            "compiled1000": fwd[1000], "compiled2000": fwd[2000]}, plan
+rows = ["forward2k", "forward10k", "released", "default", "pets", "compiled200", "compiled1000", "compiled2000"]
+label = {"forward2k": "ensemble forward, 5 × 2k rows (vs mbrl-lib)",
+         "forward10k": "ensemble forward, 5 × 10k rows (vs mbrl-lib)",
+         "released": "plan step `released` (50 × 1 × 3 it.)",
+         "default": "plan step `default` (200 × 5 × 4 it.)",
+         "pets": "plan step `pets` (500 × 20 × 5 it.)",
+         "compiled200": "forward, 200 rows/member (vs torch.compile)",
+         "compiled1000": "forward, 1000 rows/member (vs torch.compile)",
+         "compiled2000": "forward, 2000 rows/member (vs torch.compile)"}
+th = [theirs(r) for r in (1, 2)]
+cpu = "unknown CPU"
+try:
+    cpu = re.search(r"Model name:\s*(.*)", subprocess.run(["lscpu"], capture_output=True, text=True).stdout).group(1)
+except Exception:
+    pass
+lines = [f"# The planner against mbrl-lib and torch.compile, side by side",
+         "",
+         f"`scripts/bench_vs_mbrl.sh --kernel {'both' if len(kernels) > 1 else kernels[0]}`, one invocation: each side run twice, alternately; "
+         "each side's better round counts. Ratios are our speed over theirs (> 1: ours faster); "
+         "absolute times vary between machines and runs, the ratios are what compare.",
+         "",
+         f"Machine: {cpu}, {th[0][1]}, 2 threads each side.", ""]
+bench = None
+for k in kernels:
+    mine = [ours(k, r) for r in (1, 2)]
+    name = mine[0][0]
+    lines += [f"## Ours on the `{name}` kernel" + (" (the planner's default)" if k == "auto" else ""), "",
+              "| work | ours ms (rounds) | theirs ms (rounds) | ratio, better rounds | ratio per round |",
+              "|---|---|---|---|---|"]
+    ratios = {}
+    for row in rows:
+        o = [m[1][row] for m in mine]
+        t = [x[0][row] for x in th]
+        ratio = min(t) / min(o)
+        ratios[row] = ratio
+        per = " / ".join(f"{t[i] / o[i]:.2f}" for i in range(2))
+        lines.append(f"| {label[row]} | {o[0]:.2f} / {o[1]:.2f} | {t[0]:.2f} / {t[1]:.2f} | **{ratio:.2f}** | {per} |")
+    p99 = {p: min(m[2][p][1] for m in mine) for p in ("released", "default", "pets")}
+    p50 = {p: min(m[2][p][0] for m in mine) for p in ("released", "default", "pets")}
+    lines += ["", "Plan step, ours, better round: " + ", ".join(
+        f"`{p}` p50 {p50[p]:.2f} ms, p99 {p99[p]:.2f} ms" for p in ("released", "default", "pets")), ""]
+    line = f"BENCH vs_mbrl kernel={name} " + " ".join(f"{r}={ratios[r]:.2f}" for r in rows)
+    lines += ["```", line, "```", ""]
+    bench = bench or line
+text = "\n".join(lines)
+print(text)
+if out:
+    open(out, "w").write(text + "\n")
+print(bench)
+PY
