@@ -30,25 +30,41 @@ fn net(shape: &EnsembleShape, seed: u64) -> EnsembleMlp {
     net
 }
 
-/// Largest |a − b| / (1 + |b|).
+/// Largest |a − b| / (1 + |b|) (infinite where only one of them is NaN).
 fn worst(a: &[f32], b: &[f32]) -> f32 {
     a.iter()
         .zip(b)
-        .map(|(x, y)| (x - y).abs() / (1.0 + y.abs()))
+        .map(|(x, y)| match (x.is_nan(), y.is_nan()) {
+            (false, false) => (x - y).abs() / (1.0 + y.abs()),
+            (true, true) => 0.0,
+            _ => f32::INFINITY,
+        })
         .fold(0.0, f32::max)
 }
 
 fn check(shape: &EnsembleShape, rows_list: &[usize]) {
+    check_range(shape, rows_list, 2.0);
+}
+
+/// As [`check`], inputs uniform in ±`range`.
+fn check_range(shape: &EnsembleShape, rows_list: &[usize], range: f32) {
     let net = net(shape, 3);
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    for kernel in kernels() {
+    // The bf16 kernel is checked at the planner's magnitudes only: with inputs in the
+    // hundreds, its 8-bit mantissas lose what cancels in the dot products.
+    for kernel in kernels().into_iter().filter(|k| k.is_f32() || range <= 2.0) {
         let packed = PackedEnsemble::new(&net, kernel);
         // f32 kernels differ from the reference by FMA and summation order only; the bf16
         // one rounds its middle layers' weights and inputs to 8 bits of mantissa.
-        let tolerance = if kernel.is_f32() { 2e-6 } else { 1e-2 };
+        // With inputs in the hundreds, sums of thousands cancel: rounding shows more.
+        let tolerance = match (kernel.is_f32(), range <= 2.0) {
+            (true, true) => 2e-6,
+            (true, false) => 1e-4,
+            (false, _) => 1e-2,
+        };
         for &rows in rows_list {
             let input: Vec<f32> = (0..shape.members * rows * shape.input_dim)
-                .map(|_| rng.random_range(-2.0..2.0))
+                .map(|_| rng.random_range(-range..range))
                 .collect();
             let mut ws = Workspace::new(shape, rows);
             net.forward(&input, &mut ws);
@@ -107,4 +123,18 @@ fn every_kernel_matches_the_reference_on_odd_widths_and_relu() {
         };
         check(&shape, &[1, 2, 11, 12, 25, 2 * BLOCK_ROWS + 1]);
     }
+}
+
+#[test]
+fn pre_activations_far_outside_the_exponential_s_range_saturate_as_in_the_reference() {
+    // Inputs of ±400 put pre-activations at hundreds: e^−x overflows and underflows (the
+    // f32 kernels).
+    let shape = EnsembleShape {
+        members: 2,
+        input_dim: 9,
+        hidden: vec![32, 32],
+        output_dim: 4,
+        activation: Activation::Silu,
+    };
+    check_range(&shape, &[1, 30], 400.0);
 }

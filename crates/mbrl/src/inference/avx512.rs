@@ -17,10 +17,9 @@ pub const LANES: usize = 16;
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
 fn exp<const LOW: bool>(x: __m512) -> __m512 {
-    let x = _mm512_min_ps(
-        _mm512_max_ps(x, _mm512_set1_ps(-87.3)),
-        _mm512_set1_ps(88.3),
-    );
+    // Clamped above only: below, vscalefps underflows to 0; above, e^x = inf would make
+    // the Newton step of the reciprocal inf · 0.
+    let x = _mm512_min_ps(x, _mm512_set1_ps(88.3));
     let n = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
         _mm512_mul_ps(x, _mm512_set1_ps(std::f32::consts::LOG2_E)),
     );

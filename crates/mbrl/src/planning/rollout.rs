@@ -15,7 +15,7 @@ use crate::model::history::{ACTION_DIM, OBS_DIM};
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
 use crate::planning::paths::Point;
-use crate::planning::shared_inputs::SharedInputs;
+use crate::planning::shared_inputs::{SharedInputs, Source};
 
 /// What every part reads.
 pub(crate) struct Shared<'a> {
@@ -87,29 +87,32 @@ impl Shared<'_> {
         let m = self.model;
         let dz = m.latent_dims;
         let (ho, ha) = (self.obs_history * OBS_DIM, self.action_history * ACTION_DIM);
-        let (oh, ah, act) = (OBS_DIM, OBS_DIM + ho, OBS_DIM + ho + ha);
-        let varying = &self.inputs.step(t).varying;
-        let w = varying.len();
+        let w = self.inputs.step(t).varying.len();
         let norm = &m.input_norm;
+        let runs = &self.inputs.step(t).runs;
         for s in 0..p.len {
             let Some(i) = self.particle(p.first + s) else {
                 continue;
             };
             let action = self.action(i, t);
             let x = &mut p.input[s * w..(s + 1) * w];
-            for (v, &c) in x.iter_mut().zip(varying) {
-                let raw = if c < oh {
-                    p.current[s * OBS_DIM + c]
-                } else if c < ah {
-                    p.obs_hist[s * ho + c - oh]
-                } else if c < act {
-                    p.act_hist[s * ha + c - ah]
-                } else if c < act + ACTION_DIM {
-                    action[c - act]
-                } else {
-                    p.z[s * dz + c - act - ACTION_DIM]
+            // The varying columns come in a few runs, each a slice of one part of the
+            // particle's state.
+            for run in runs {
+                let src = match run.source {
+                    Source::Observation => &p.current[s * OBS_DIM..(s + 1) * OBS_DIM],
+                    Source::ObsHistory => &p.obs_hist[s * ho..(s + 1) * ho],
+                    Source::ActionHistory => &p.act_hist[s * ha..(s + 1) * ha],
+                    Source::Action => action,
+                    Source::Latent => &p.z[s * dz..(s + 1) * dz],
                 };
-                *v = (raw - norm.mean[c]) / norm.std[c];
+                let (c0, n) = (run.column, run.len);
+                let (mean, std) = (&norm.mean[c0..c0 + n], &norm.std[c0..c0 + n]);
+                let dst = &mut x[run.at..run.at + n];
+                let src = &src[run.offset..run.offset + n];
+                for (((v, &r), m), sd) in dst.iter_mut().zip(src).zip(mean).zip(std) {
+                    *v = (r - m) / sd;
+                }
             }
         }
     }

@@ -14,11 +14,43 @@ use crate::inference::packed_layer::PackedLayer;
 use crate::model::history::{HistoryLayout, ACTION_DIM, OBS_DIM};
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 
+/// Which part of a particle's state an input column comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The current observation.
+    Observation,
+    /// The observation history (newest first).
+    ObsHistory,
+    /// The action history (newest first).
+    ActionHistory,
+    /// The candidate's action of this step.
+    Action,
+    /// The particle's z.
+    Latent,
+}
+
+/// A run of consecutive varying columns from one source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Run {
+    /// Where the run's values are.
+    pub source: Source,
+    /// The first value's index in the source.
+    pub offset: usize,
+    /// The first column's index in the full input row (for its normalisation).
+    pub column: usize,
+    /// Where the run starts in the compact row.
+    pub at: usize,
+    /// Columns.
+    pub len: usize,
+}
+
 /// One step's split of the first layer.
 #[derive(Debug, Clone)]
 pub struct StepInputs {
     /// The varying input columns, in the order the compact rows hold them.
     pub varying: Vec<usize>,
+    /// The same columns as runs per source.
+    pub runs: Vec<Run>,
     /// The first layer restricted to those columns.
     pub layer: PackedLayer,
     // Per member: bias + the shared columns' contribution (padded as the layer's bias).
@@ -65,6 +97,45 @@ fn roll(map: &mut [Option<usize>], layout: HistoryLayout) {
     map[..OBS_DIM].fill(None);
 }
 
+/// Where column `c` of the input row comes from: (source, index in it).
+fn source(c: usize, layout: HistoryLayout) -> (Source, usize) {
+    let (ho, ha) = (
+        layout.obs_history * OBS_DIM,
+        layout.action_history * ACTION_DIM,
+    );
+    let (oh, ah, act) = (OBS_DIM, OBS_DIM + ho, OBS_DIM + ho + ha);
+    if c < oh {
+        (Source::Observation, c)
+    } else if c < ah {
+        (Source::ObsHistory, c - oh)
+    } else if c < act {
+        (Source::ActionHistory, c - ah)
+    } else if c < act + ACTION_DIM {
+        (Source::Action, c - act)
+    } else {
+        (Source::Latent, c - act - ACTION_DIM)
+    }
+}
+
+/// The varying columns grouped into runs of consecutive columns of one source.
+fn runs(varying: &[usize], layout: HistoryLayout) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    for (at, &c) in varying.iter().enumerate() {
+        let (source, offset) = source(c, layout);
+        match out.last_mut() {
+            Some(r) if r.source == source && r.column + r.len == c => r.len += 1,
+            _ => out.push(Run {
+                source,
+                offset,
+                column: c,
+                at,
+                len: 1,
+            }),
+        }
+    }
+    out
+}
+
 impl SharedInputs {
     /// The split of `model`'s first layer for `horizon` steps of a rollout with `layout`,
     /// packed for `kernel`.
@@ -88,6 +159,7 @@ impl SharedInputs {
                 let varying: Vec<usize> = (0..din).filter(|&c| map[c].is_none()).collect();
                 let packed = PackedLayer::pack_rows(layer, members, kernel, &varying);
                 StepInputs {
+                    runs: runs(&varying, layout),
                     base: vec![0.0; members * packed.padded_out()],
                     layer: packed,
                     varying,
@@ -170,6 +242,22 @@ mod tests {
         // two newest actions (33..39), the action (63..66) and z (66).
         let want: Vec<usize> = (0..6).chain(33..39).chain(63..67).collect();
         assert_eq!(s.step(2).varying, want);
+        let runs: Vec<(Source, usize, usize)> = s
+            .step(2)
+            .runs
+            .iter()
+            .map(|r| (r.source, r.offset, r.len))
+            .collect();
+        assert_eq!(
+            runs,
+            [
+                (Source::Observation, 0, 3),
+                (Source::ObsHistory, 0, 3),
+                (Source::ActionHistory, 0, 6),
+                (Source::Action, 0, 3),
+                (Source::Latent, 0, 1)
+            ]
+        );
         // And the plan-time current observation sits one place down the history at step 1.
         assert_eq!(s.step(1).source[3..6], [Some(0), Some(1), Some(2)]);
         assert_eq!(s.step(2).source[6..9], [Some(0), Some(1), Some(2)]);
