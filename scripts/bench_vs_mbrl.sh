@@ -6,8 +6,9 @@
 # (crates/mbrl examples plan_step --preset all and ensemble_forward at 200, 1,000, 2,000 and
 # 10,000 rows per member, 2 threads), run alternately, twice. Each side's better round counts
 # (a shared VM's neighbours slow either side at random); both rounds' ratios are printed.
-# --kernel: ours, `auto` (the planner's default, the detected f32 kernel), a kernel's name,
-# or `both` (auto and avx512-bf16, where the CPU has it: the BENCH line is the first's).
+# --kernel: ours, `auto` (the planner's default: the detected kernel, bf16 where the CPU has
+# AVX512-BF16), `f32`, a kernel's name, or `both` (auto, then f32 if that is another kernel;
+# the BENCH line is auto's).
 # Prints a table of ratios (our speed / theirs) and as its last line
 #   BENCH vs_mbrl kernel=<k> forward2k=<r> forward10k=<r> released=<r> default=<r> pets=<r>
 #     compiled200=<r> compiled1000=<r> compiled2000=<r>
@@ -40,8 +41,9 @@ cargo build --release -p mbrl --examples --quiet
 kernels="$kernel"
 if [ "$kernel" = both ]; then
     kernels=auto
-    if target/release/examples/ensemble_forward --kernel avx512-bf16 --sizes 1 --threads 1 --rows 1 >/dev/null 2>&1; then
-        kernels="auto avx512-bf16"
+    name() { target/release/examples/ensemble_forward --kernel "$1" --sizes 1 --threads 1 --rows 1 | sed -n 's/^kernels: \([^ ]*\).*/\1/p'; }
+    if [ "$(name auto)" != "$(name f32)" ]; then
+        kernels="auto f32"
     fi
 fi
 logs="$(mktemp -d)"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Usage: scripts/preset_budget.sh [--config FILE] [--kernels "auto avx512-bf16"]
+# Usage: scripts/preset_budget.sh [--config FILE] [--kernels "auto f32"]
 #            [--presets "released default pets"] [--seeds "1"] [--lockstep] [--out FILE]
 # Which planner preset fits the control period on this machine, measured the way it flies:
 # for each kernel and preset, one real-time flight of the mission (default
@@ -15,13 +15,14 @@
 # iterations; what it compares is the flights, e.g. the kernels' tracking errors). The
 # committed results are
 #   scripts/preset_budget.sh --out results/preset_budget.md
-#   scripts/preset_budget.sh --lockstep --presets default --seeds "1 2 3 4" --out results/kernel_flights.md
+#   scripts/preset_budget.sh --lockstep --presets default --seeds "1 2 3 4 5 6 7 8" \
+#       --kernels "f32 avx512-bf16" --out results/kernel_flights.md
 # Missions and logs of each flight stay in target/preset_budget/.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 config=config/default.toml
-kernels="auto avx512-bf16"
+kernels="auto f32"
 presets="released default pets"
 seeds="1"
 lockstep=()
@@ -119,23 +120,49 @@ lines = [f"# Planner presets and kernels in flight ({clock}, estimator running)"
 best, fits_all = {}, {}
 def f1(v):
     return "-" if v is None else f"{v:.1f}"
+def used(run):
+    # The kernel the planner's startup log names.
+    try:
+        m = re.search(r"rollouts on the (\S+) inference kernel", open(f"{work}/{run}.err").read())
+        return m.group(1) if m else "?"
+    except OSError:
+        return "?"
 for k in kernels:
     for p in presets:
         for seed in seeds:
             j = json.load(open(f"{work}/{k}-{p}-{seed}.json"))
             if j.get("failed"):
-                lines.append(f"| {k} | {p} ({size[p]}) | {seed} | flight failed | | | | | |")
+                lines.append(f"| {k} | {p} ({size[p]}) | {seed} | flight failed (see target/preset_budget/{k}-{p}-{seed}.err) | | | | | |")
                 fits_all[(k, p)] = False
                 continue
             fits = j["plans_cut_short"] == 0 and j["plan_ms_p99"] is not None and j["plan_ms_p99"] <= budget
             fits_all[(k, p)] = fits_all.get((k, p), True) and fits
             lat = j["latent_final"]
             latent = "-" if lat is None else f"{lat:.2f} ({f1(j['latent_truth'])})"
-            lines.append(f"| {k} | {p} ({size[p]}) | {seed} | {f1(j['plan_ms_p50'])} | {f1(j['plan_ms_p99'])} | "
+            name = used(f"{k}-{p}-{seed}")
+            label = k if name == k else f"{k} ({name})"
+            lines.append(f"| {label} | {p} ({size[p]}) | {seed} | {f1(j['plan_ms_p50'])} | {f1(j['plan_ms_p99'])} | "
                          f"{j['plans_cut_short']} of {j['plans']} | {j['missed_deadlines']} | "
                          f"{f1(j['tracking_error_px'])} | {latent} |")
         if fits_all.get((k, p)):
             best[k] = p
+# Paired over seeds: each preset's tracking error on every kernel against the first's.
+if len(seeds) > 1:
+    lines += ["", "Tracking error against the first kernel's, paired by seed (mean difference ± its standard error):", ""]
+    for p in presets:
+        for k in kernels[1:]:
+            d = []
+            for seed in seeds:
+                a = json.load(open(f"{work}/{kernels[0]}-{p}-{seed}.json"))
+                b = json.load(open(f"{work}/{k}-{p}-{seed}.json"))
+                if a.get("tracking_error_px") is not None and b.get("tracking_error_px") is not None:
+                    d.append(b["tracking_error_px"] - a["tracking_error_px"])
+            if len(d) > 1:
+                mean = sum(d) / len(d)
+                sd = (sum((x - mean) ** 2 for x in d) / (len(d) - 1)) ** 0.5
+                se = sd / len(d) ** 0.5
+                t = mean / se if se > 0 else float("inf")
+                lines.append(f"- {p}, {k} − {kernels[0]}: {mean:+.2f} ± {se:.2f} px over {len(d)} seeds (t = {t:.1f})")
 lines += ["", "Largest preset within the budget (none of its plans cut short, p99 ≤ budget): " +
           ", ".join(f"`{k}`: {best.get(k, 'none')}" for k in kernels), ""]
 line = f"BENCH preset_budget largest_within_budget={best.get(kernels[0], 'none')} kernel={kernels[0]}"

@@ -5,7 +5,7 @@
 //! `cargo run --release -p mbrl --example ensemble_forward -- --rows 10000 [--kernel K]
 //! [--sizes 200,1000] [--threads 2]`
 //!
-//! `--kernel` (or `LF_KERNEL`): `auto` (the detected f32 kernel), a kernel's name, or `all`
+//! `--kernel` (or `LF_KERNEL`): `auto` (the detected kernel), `f32` (the detected f32 kernel), a kernel's name, or `all`
 //! (every kernel this CPU runs, side by side). Prints the kernel(s), a table (`--threads`,
 //! default 1 and 2; `--sizes`, default 200, 1,000, 2,000 and 10,000 rows, and `--rows`) and,
 //! last, `BENCH ensemble_forward kernel=… rows=… ms=… gflops=…` for `--rows` on the most
@@ -100,13 +100,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     println!("ensemble_forward: 5 members, 67 -> 200 -> 200 -> 200 -> 6, SiLU");
     println!(
-        "kernels: {} (detected f32 kernel: {})",
+        "kernels: {} (auto: {}, f32: {})",
         kernels
             .iter()
             .map(|k| k.name())
             .collect::<Vec<_>>()
             .join(", "),
-        Kernel::detect()
+        Kernel::detect(),
+        Kernel::detect_f32()
     );
     println!(
         "{:>12} {:>8} {:>8} {:>10} {:>10} {:>10}",

@@ -5,8 +5,8 @@
 //!
 //! Presets: `released` (pop 50, 1 particle, 3 iterations, 10 elites), `default` (pop 200,
 //! 5 particles — one per member —, 4 iterations, 20 elites), `pets` (pop 500, 20 particles,
-//! 5 iterations, 50 elites), or `all`. `--kernel` (or `LF_KERNEL`): `auto`, a kernel's name
-//! or `all` (each kernel this CPU runs). Prints the kernel, a table and, last,
+//! 5 iterations, 50 elites), or `all`. `--kernel` (or `LF_KERNEL`): `auto`, `f32`, a kernel's
+//! name or `all` (each kernel this CPU runs). Prints the kernel, a table and, last,
 //! `BENCH plan_step kernel=… preset=… p50_ms=… p99_ms=… gflops=…` for the chosen preset
 //! (`default` for `all`) with the first kernel.
 
@@ -161,13 +161,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("plan_step: CEM, TS-inf, H {H}, 5 x (67 -> 200 -> 200 -> 200 -> 6), 2 threads");
     println!(
-        "kernels: {} (detected f32 kernel: {})",
+        "kernels: {} (auto: {}, f32: {})",
         kernels
             .iter()
             .map(|k| k.name())
             .collect::<Vec<_>>()
             .join(", "),
-        Kernel::detect()
+        Kernel::detect(),
+        Kernel::detect_f32()
     );
     println!(
         "{:>12} {:>10} {:>6} {:>9} {:>6} {:>10} {:>10} {:>9}",

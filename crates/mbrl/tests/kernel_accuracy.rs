@@ -69,7 +69,7 @@ fn record(model: &ProbabilisticEnsemble, cost: &TrackingCost, ticks: u64) -> Vec
         None,
         7,
     );
-    mpc.kernel = Kernel::detect();
+    mpc.kernel = Kernel::Avx512;
     let mut q = OnlinePosterior::new(model, 1, &InferenceConfig::default()).unwrap();
     let mut window = TaskWindow::new(layout, 400);
     let mut rng = ChaCha8Rng::seed_from_u64(3);

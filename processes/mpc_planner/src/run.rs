@@ -80,8 +80,9 @@ pub struct PlannerConfig {
     /// The dither after each task change (`controller = "latent"`; off by default).
     #[serde(default)]
     pub probe: ProbeConfig,
-    /// The rollouts' inference kernel: `auto` (the fastest f32 kernel this CPU runs) or one
-    /// of `avx512-bf16`, `avx512`, `avx2`, `portable`. `LF_KERNEL`, when set, overrides it.
+    /// The rollouts' inference kernel: `auto` (the fastest this CPU runs: bf16 where it has
+    /// AVX512-BF16), `f32` (the fastest f32 one) or one of `avx512-bf16`, `avx512`, `avx2`,
+    /// `portable`. `LF_KERNEL`, when set, overrides it.
     #[serde(default = "d_kernel")]
     pub kernel: String,
     /// Join the path at the waypoint nearest the payload (`mpc_planner --rejoin`, a restart

@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-/// The environment variable that pins a kernel (`auto`, or one of [`Kernel::name`]).
+/// The environment variable that pins a kernel (`auto`, `f32`, or one of [`Kernel::name`]).
 pub const KERNEL_ENV: &str = "LF_KERNEL";
 
 /// An inference kernel. Each computes the same network; the f32 kernels differ from each
@@ -28,7 +28,7 @@ pub enum Kernel {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum KernelError {
     /// The name is none of the kernels.
-    #[error("unknown kernel {given:?} (auto, avx512-bf16, avx512, avx2, portable)")]
+    #[error("unknown kernel {given:?} (auto, f32, avx512-bf16, avx512, avx2, portable)")]
     Unknown {
         /// What was asked for.
         given: String,
@@ -99,9 +99,19 @@ impl Kernel {
         }
     }
 
-    /// The fastest f32 kernel this CPU runs. Automatic choice stays f32: the bf16 kernel
-    /// changes results (within the tolerance its tests state), so it is asked for by name.
+    /// The fastest kernel this CPU runs: the bf16 one where the CPU has AVX512-BF16 (its
+    /// plans agree with the f32 kernels' within the optimiser's own spread and the flights
+    /// track as well: `tests/kernel_accuracy.rs`, results/kernel_flights.md), else the
+    /// fastest f32 one.
     pub fn detect() -> Kernel {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.missing_feature().is_none())
+            .unwrap_or(Kernel::Portable)
+    }
+
+    /// The fastest f32 kernel this CPU runs.
+    pub fn detect_f32() -> Kernel {
         Kernel::ALL
             .into_iter()
             .filter(|k| k.is_f32())
@@ -109,11 +119,15 @@ impl Kernel {
             .unwrap_or(Kernel::Portable)
     }
 
-    /// The kernel `setting` names (`None`, empty or `auto`: [`Kernel::detect`]).
+    /// The kernel `setting` names (`None`, empty or `auto`: [`Kernel::detect`]; `f32`:
+    /// [`Kernel::detect_f32`]).
     pub fn select(setting: Option<&str>) -> Result<Kernel, KernelError> {
         let given = setting.map(str::trim).unwrap_or("");
         if given.is_empty() || given == "auto" {
             return Ok(Kernel::detect());
+        }
+        if given == "f32" {
+            return Ok(Kernel::detect_f32());
         }
         let kernel = Kernel::ALL
             .into_iter()
@@ -161,7 +175,9 @@ mod tests {
         }
         assert_eq!(Kernel::select(None), Ok(Kernel::detect()));
         assert_eq!(Kernel::select(Some(" auto ")), Ok(Kernel::detect()));
-        assert!(Kernel::detect().is_f32());
+        assert_eq!(Kernel::select(Some("f32")), Ok(Kernel::detect_f32()));
+        assert!(Kernel::detect_f32().is_f32());
+        assert!(Kernel::ALL.contains(&Kernel::detect()));
         assert_eq!(Kernel::select(Some("portable")), Ok(Kernel::Portable));
     }
 
