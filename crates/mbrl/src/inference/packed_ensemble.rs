@@ -6,7 +6,9 @@
 
 use crate::inference::kernel::Kernel;
 use crate::inference::packed_layer::{Epilogue, Format, PackedLayer, Store};
-use crate::inference::worker_pool::WorkerPool;
+use std::sync::Mutex;
+
+use crate::inference::worker_pool::{WorkerPool, MAX_THREADS};
 use crate::model::ensemble_mlp::EnsembleMlp;
 
 /// Rows per block of the packed kernels: a multiple of every tile height (12 and 6).
@@ -31,6 +33,9 @@ pub struct PackedEnsemble {
     widest: usize,
     block_rows: usize,
 }
+
+/// One part of a parallel pass: its first row, its output rows, its scratch.
+type PartOf<'a> = (usize, &'a mut [f32], &'a mut BlockScratch);
 
 /// One thread's activation buffers for a block (f32 and bf16 ping-pong pairs).
 #[derive(Debug, Clone)]
@@ -210,51 +215,40 @@ impl PackedEnsemble {
             .threads()
             .min(scratch.len())
             .min(total.div_ceil(MIN_ROWS_PER_PART))
-            .max(1);
-        let out = SharedMut(output.as_mut_ptr());
-        let scr = SharedMut(scratch.as_mut_ptr());
-        let task = |part: usize| {
-            // Part p: global rows [p·total/parts, (p+1)·total/parts), member-major.
-            let (r0, r1) = (part * total / parts, (part + 1) * total / parts);
-            // SAFETY: parts own disjoint row ranges of `output` and distinct scratches.
-            let s = unsafe { &mut *scr.at(part) };
-            let mut r = r0;
+            .clamp(1, MAX_THREADS);
+        // Part p: global rows [p·total/parts, (p+1)·total/parts), member-major; each part
+        // owns its slice of the output and a scratch.
+        let bound = |p: usize| p * total / parts;
+        let mut rest = output;
+        let mut scratches = scratch.iter_mut();
+        let work: [Mutex<Option<PartOf<'_>>>; MAX_THREADS] = std::array::from_fn(|p| {
+            let part = (p < parts).then(|| {
+                let (mine, tail) =
+                    std::mem::take(&mut rest).split_at_mut((bound(p + 1) - bound(p)) * dout);
+                rest = tail;
+                let s = scratches
+                    .next()
+                    .unwrap_or_else(|| unreachable!("parts ≤ scratches"));
+                (bound(p), mine, s)
+            });
+            Mutex::new(part)
+        });
+        let task = |p: usize| {
+            let mut guard = work[p].lock().unwrap_or_else(|e| e.into_inner());
+            let Some((r0, out, s)) = guard.as_mut() else {
+                return;
+            };
+            let r1 = *r0 + out.len() / dout;
+            let mut r = *r0;
             while r < r1 {
                 let (member, row) = (r / rows, r % rows);
                 let n = (rows - row).min(r1 - r);
                 let x = &input[r * din..(r + n) * din];
-                // SAFETY: as above; rows r..r+n of the output are this part's.
-                let y = unsafe { std::slice::from_raw_parts_mut(out.at(r * dout), n * dout) };
+                let y = &mut out[(r - *r0) * dout..(r - *r0 + n) * dout];
                 self.forward_rows(member, x, n, y, s);
                 r += n;
             }
         };
         pool.run(parts, &task);
-    }
-}
-
-/// A pointer shared by the parts of one parallel pass, each of which touches only its own
-/// elements.
-struct SharedMut<T>(*mut T);
-
-impl<T> Clone for SharedMut<T> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-
-impl<T> Copy for SharedMut<T> {}
-
-// SAFETY: the parts write disjoint elements (see `PackedEnsemble::forward`).
-unsafe impl<T> Sync for SharedMut<T> {}
-
-impl<T> SharedMut<T> {
-    /// The pointer `i` elements on.
-    ///
-    /// # Safety
-    /// Inside the allocation.
-    unsafe fn at(self, i: usize) -> *mut T {
-        // SAFETY: the caller's condition.
-        unsafe { self.0.add(i) }
     }
 }

@@ -10,6 +10,10 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
 
+/// Most threads a pool runs (the caller's included): the parts of a job are laid out in
+/// fixed arrays of this size, so that dispatching one allocates nothing.
+pub const MAX_THREADS: usize = 8;
+
 /// How long an idle worker (or the waiting caller) spins before it blocks.
 const SPIN: Duration = Duration::from_micros(50);
 
@@ -53,12 +57,14 @@ fn spin_recv<T>(rx: &Receiver<T>) -> Option<T> {
 }
 
 impl WorkerPool {
-    /// A pool for `threads` threads in all (at least 1: the caller alone).
+    /// A pool for `threads` threads in all (1 to [`MAX_THREADS`]: the caller alone at
+    /// least).
     pub fn new(threads: usize) -> std::io::Result<Self> {
+        let threads = threads.clamp(1, MAX_THREADS);
         let (done_tx, done) = crossbeam_channel::unbounded();
         let mut jobs = Vec::new();
         let mut handles = Vec::new();
-        for i in 1..threads.max(1) {
+        for i in 1..threads {
             let (tx, rx) = crossbeam_channel::bounded::<Job>(1);
             let done_tx = done_tx.clone();
             let handle = std::thread::Builder::new()

@@ -19,7 +19,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::inference::kernel::Kernel;
 use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble, MIN_ROWS_PER_PART};
-use crate::inference::worker_pool::WorkerPool;
+use crate::inference::worker_pool::{WorkerPool, MAX_THREADS};
 use crate::model::gaussian_nll::SigmaBounds;
 use crate::model::history::{HistoryWindow, ACTION_DIM, OBS_DIM};
 use crate::model::latent::Gaussian;
@@ -29,9 +29,6 @@ use crate::planning::objective::Objective;
 use crate::planning::paths::Point;
 use crate::planning::rollout::{Part, Shared};
 use crate::planning::shared_inputs::SharedInputs;
-
-/// Most parts a rollout is split into (one per thread).
-const MAX_PARTS: usize = 8;
 
 /// Preallocated rollout buffers. Per-particle buffers are in slot order (see
 /// [`crate::planning::rollout`]): slot `member · r + row` holds particle `row · B + member`.
@@ -106,7 +103,7 @@ impl RolloutScratch {
         kernel: Kernel,
     ) -> Self {
         let packed = PackedEnsemble::new(&model.net, kernel);
-        let threads = threads.clamp(1, MAX_PARTS);
+        let threads = threads.clamp(1, MAX_THREADS);
         let pool = WorkerPool::new(threads)
             .unwrap_or_else(|e| panic!("cannot start the planner's {threads} threads: {e}"));
         let n = population * particles.max(1);
@@ -143,8 +140,12 @@ impl RolloutScratch {
 }
 
 /// Splits `buf` (`width` values per slot) at the parts' slot bounds.
-fn split<'a, T>(mut buf: &'a mut [T], width: usize, bounds: &[usize]) -> [&'a mut [T]; MAX_PARTS] {
-    let mut out: [&mut [T]; MAX_PARTS] = std::array::from_fn(|_| <&mut [T]>::default());
+fn split<'a, T>(
+    mut buf: &'a mut [T],
+    width: usize,
+    bounds: &[usize],
+) -> [&'a mut [T]; MAX_THREADS] {
+    let mut out: [&mut [T]; MAX_THREADS] = std::array::from_fn(|_| <&mut [T]>::default());
     for (p, w) in bounds.windows(2).enumerate() {
         let (mine, rest) = std::mem::take(&mut buf).split_at_mut((w[1] - w[0]) * width);
         out[p] = mine;
@@ -262,7 +263,7 @@ impl ModelObjective<'_> {
             .threads()
             .min(slots.div_ceil(MIN_ROWS_PER_PART))
             .max(1);
-        let mut bounds = [0usize; MAX_PARTS + 1];
+        let mut bounds = [0usize; MAX_THREADS + 1];
         for (p, v) in bounds.iter_mut().enumerate().take(parts + 1) {
             *v = p * slots / parts;
         }
@@ -281,7 +282,7 @@ impl ModelObjective<'_> {
         let mut output = split(&mut s.output, dout, bounds).into_iter();
         let mut blocks = s.blocks.iter_mut();
         let z = &s.z;
-        let work: [Mutex<Option<Part>>; MAX_PARTS] = std::array::from_fn(|p| {
+        let work: [Mutex<Option<Part>>; MAX_THREADS] = std::array::from_fn(|p| {
             let part = (p < parts).then(|| {
                 let (first, len) = (bounds[p], bounds[p + 1] - bounds[p]);
                 Part {
