@@ -72,13 +72,18 @@ impl Kernel {
         #[cfg(target_arch = "x86_64")]
         {
             let needs: &[(&str, bool)] = match self {
+                // The AVX-512 kernels run narrow output layers on the AVX2 tile.
                 Kernel::Avx512Bf16 => &[
+                    ("avx2", std::is_x86_feature_detected!("avx2")),
+                    ("fma", std::is_x86_feature_detected!("fma")),
                     ("avx512f", std::is_x86_feature_detected!("avx512f")),
                     ("avx512bw", std::is_x86_feature_detected!("avx512bw")),
                     ("avx512vl", std::is_x86_feature_detected!("avx512vl")),
                     ("avx512bf16", std::is_x86_feature_detected!("avx512bf16")),
                 ],
                 Kernel::Avx512 => &[
+                    ("avx2", std::is_x86_feature_detected!("avx2")),
+                    ("fma", std::is_x86_feature_detected!("fma")),
                     ("avx512f", std::is_x86_feature_detected!("avx512f")),
                     ("avx512bw", std::is_x86_feature_detected!("avx512bw")),
                     ("avx512vl", std::is_x86_feature_detected!("avx512vl")),

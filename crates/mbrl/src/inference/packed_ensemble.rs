@@ -54,7 +54,10 @@ impl PackedEnsemble {
             .iter()
             .enumerate()
             .map(|(li, l)| {
-                let bf16 = kernel == Kernel::Avx512Bf16 && li > 0 && li < last && l.in_dim % 2 == 0;
+                if li == last {
+                    return PackedLayer::pack_output(l, shape.members, kernel);
+                }
+                let bf16 = kernel == Kernel::Avx512Bf16 && li > 0 && l.in_dim % 2 == 0;
                 let format = if bf16 { Format::Bf16 } else { Format::F32 };
                 PackedLayer::pack(l, shape.members, kernel, format)
             })

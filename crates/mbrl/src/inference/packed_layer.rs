@@ -83,6 +83,10 @@ pub enum Format {
 #[derive(Debug, Clone)]
 pub struct PackedLayer {
     kernel: Kernel,
+    // An output layer of at most 8 columns on an AVX-512 kernel: packed 8 wide and run on
+    // the AVX2 tile (12 rows), whose ymm FMAs go twice as fast as a 16-lane zmm panel that
+    // would compute 16 columns for 8 or fewer.
+    narrow: bool,
     /// Input width.
     pub in_dim: usize,
     /// Output width.
@@ -104,20 +108,35 @@ pub fn bf16(x: f32) -> u16 {
     ((bits + 0x7FFF + ((bits >> 16) & 1)) >> 16) as u16
 }
 
-fn lanes(kernel: Kernel) -> usize {
+fn lanes(kernel: Kernel, narrow: bool) -> usize {
     match kernel {
+        Kernel::Avx512Bf16 | Kernel::Avx512 if narrow => 8,
         Kernel::Avx512Bf16 | Kernel::Avx512 => 16,
         Kernel::Avx2 => 8,
         Kernel::Portable => 1,
     }
 }
 
+/// Rows per tile of the narrow output layer on the AVX2 tile (12 ymm accumulators).
+const NARROW_MR: usize = 12;
+
 impl PackedLayer {
     /// Packs the layer `l` of `members` members for `kernel` in `format` (bf16 only on the
     /// bf16 kernel and for an even input width).
     pub fn pack(l: &Layer, members: usize, kernel: Kernel, format: Format) -> Self {
+        Self::pack_as(l, members, kernel, format, false)
+    }
+
+    /// Packs an output layer (f32, stored f32): one of at most 8 columns goes on the
+    /// narrow path on the AVX-512 kernels.
+    pub fn pack_output(l: &Layer, members: usize, kernel: Kernel) -> Self {
+        let narrow = matches!(kernel, Kernel::Avx512 | Kernel::Avx512Bf16) && l.out_dim <= 8;
+        Self::pack_as(l, members, kernel, Format::F32, narrow)
+    }
+
+    fn pack_as(l: &Layer, members: usize, kernel: Kernel, format: Format, narrow: bool) -> Self {
         let (din, dout) = (l.in_dim, l.out_dim);
-        let lanes = lanes(kernel);
+        let lanes = lanes(kernel, narrow);
         let mut panels = Vec::new();
         if kernel == Kernel::Portable {
             panels.push((0, dout));
@@ -166,6 +185,7 @@ impl PackedLayer {
         }
         Self {
             kernel,
+            narrow,
             in_dim: din,
             out_dim: dout,
             format,
@@ -260,6 +280,23 @@ impl PackedLayer {
                     (Kernel::Avx2, Format::F32) => {
                         let panel = self.f32_weights.as_ptr().add(offset);
                         tiles_avx2(
+                            crate::inference::avx2::MR,
+                            n,
+                            self.in_dim,
+                            input.as_ptr(),
+                            panel,
+                            w,
+                            bias,
+                            cols,
+                            epilogue,
+                            store,
+                        )
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::F32) if self.narrow => {
+                        let panel = self.f32_weights.as_ptr().add(offset);
+                        tiles_avx2(
+                            NARROW_MR,
                             n,
                             self.in_dim,
                             input.as_ptr(),
@@ -396,6 +433,7 @@ unsafe fn tiles_bf16(
 #[cfg(target_arch = "x86_64")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn tiles_avx2(
+    mr: usize,
     n: usize,
     k: usize,
     a: *const f32,
@@ -406,16 +444,16 @@ unsafe fn tiles_avx2(
     epilogue: Epilogue,
     store: Store,
 ) {
-    use crate::inference::avx2::{tile, LANES, MR};
+    use crate::inference::avx2::{tile, LANES};
     let v = width / LANES;
     let mut i0 = 0;
     while i0 < n {
-        let m = MR.min(n - i0);
+        let m = mr.min(n - i0);
         // SAFETY: as in `tiles_avx512`.
         unsafe {
             let a = a.add(i0 * k);
             let s = store.offset(i0, 0);
-            tile_rows!(tile, MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
+            tile_rows!(tile, NARROW_MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
         }
         i0 += m;
     }
