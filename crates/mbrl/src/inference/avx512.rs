@@ -4,7 +4,7 @@
 
 use std::arch::x86_64::*;
 
-use crate::inference::packed_layer::{Epilogue, Store};
+use crate::inference::tile_output::{Epilogue, Store};
 
 /// Rows per tile.
 pub const MR: usize = 12;

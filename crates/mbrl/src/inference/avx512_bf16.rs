@@ -5,7 +5,7 @@
 use std::arch::x86_64::*;
 
 use crate::inference::avx512::{finish, LANES};
-use crate::inference::packed_layer::{Epilogue, Store};
+use crate::inference::tile_output::{Epilogue, Store};
 
 /// One tile: `M` rows of bf16 activations `a` (row stride `lda` elements, `2 · kpairs` per
 /// row) times a panel of `kpairs` bf16 row pairs × 16·V columns (interleaved per column),

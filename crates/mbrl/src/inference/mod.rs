@@ -7,6 +7,7 @@ pub mod kernel;
 pub mod packed_ensemble;
 pub mod packed_layer;
 pub mod portable;
+pub mod tile_output;
 pub mod worker_pool;
 
 #[cfg(target_arch = "x86_64")]

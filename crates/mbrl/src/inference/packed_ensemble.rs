@@ -5,7 +5,8 @@
 //! kernel's store, spread over a [`WorkerPool`]. Allocates nothing per pass.
 
 use crate::inference::kernel::Kernel;
-use crate::inference::packed_layer::{Epilogue, Format, PackedLayer, Store};
+use crate::inference::packed_layer::{Format, PackedLayer};
+use crate::inference::tile_output::{Epilogue, Store};
 use std::sync::Mutex;
 
 use crate::inference::worker_pool::{WorkerPool, MAX_THREADS};

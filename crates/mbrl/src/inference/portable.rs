@@ -1,7 +1,7 @@
 //! The portable kernel: matrixmultiply's sgemm (which picks its own SIMD at run time) on the
 //! row-major weights, then a scalar bias + activation pass.
 
-use crate::inference::packed_layer::{Epilogue, Store};
+use crate::inference::tile_output::{Epilogue, Store};
 use crate::model::fast_exp;
 
 /// `n` rows of `input` (`n × k`) times `weights` (`k × dout`, row-major), plus `bias`, through
