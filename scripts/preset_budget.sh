@@ -27,7 +27,12 @@ presets="released default pets"
 seeds="1"
 lockstep=()
 out=""
-given="$*"
+# The command as given, quoted where an argument has spaces (for the report).
+given=""
+for a in "$@"; do
+    case "$a" in *" "*) given+=" \"$a\"" ;; *) given+=" $a" ;; esac
+done
+given="${given# }"
 while [ $# -gt 0 ]; do
     case "$1" in
         --config) config="$2"; shift 2 ;;

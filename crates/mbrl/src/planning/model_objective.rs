@@ -12,8 +12,6 @@
 //! particles. Buffers live in [`RolloutScratch`], allocated once for a population and
 //! particle count (the noise and trail buffers on the first evaluation, for its horizon).
 
-use std::sync::Mutex;
-
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -27,7 +25,7 @@ use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
 use crate::planning::objective::Objective;
 use crate::planning::paths::Point;
-use crate::planning::rollout::{Part, Shared};
+use crate::planning::rollout::{Shared, SlotBuffers};
 use crate::planning::shared_inputs::SharedInputs;
 
 /// Preallocated rollout buffers. Per-particle buffers are in slot order (see
@@ -37,22 +35,13 @@ pub struct RolloutScratch {
     population: usize,
     particles: usize,
     rows_per_member: usize,
-    // Per slot: current observation, histories (newest first), z, accumulated cost, the
-    // predicted observations of the last evaluation.
-    current: Vec<f32>,
-    obs_hist: Vec<f32>,
-    act_hist: Vec<f32>,
-    z: Vec<f32>,
-    cost: Vec<f32>,
-    trail: Vec<f32>,
+    // Per slot: the particles' state and their network rows.
+    slots: SlotBuffers,
     // Per particle: the sampling noise of every step, the accumulated cost (particle order).
     noise: Vec<f32>,
     particle_cost: Vec<f32>,
     // The plan-time features (current observation and histories).
     start: Vec<f32>,
-    // Network batch, slot order.
-    input: Vec<f32>,
-    output: Vec<f32>,
     // The network packed for the kernel (it is frozen while planning), the threads of the
     // rollouts and one block scratch per thread.
     packed: PackedEnsemble,
@@ -115,17 +104,10 @@ impl RolloutScratch {
             population,
             particles: particles.max(1),
             rows_per_member: r,
-            current: vec![0.0; slots * OBS_DIM],
-            obs_hist: vec![0.0; slots * l.obs_history * OBS_DIM],
-            act_hist: vec![0.0; slots * l.action_history * ACTION_DIM],
-            z: vec![0.0; slots * model.latent_dims],
-            cost: vec![0.0; slots],
-            trail: Vec::new(),
+            slots: SlotBuffers::new(model, l, slots),
             noise: Vec::new(),
             particle_cost: vec![0.0; n],
             start: vec![0.0; l.feature_dim()],
-            input: vec![0.0; slots * model.input_dim()],
-            output: vec![0.0; slots * 2 * model.output_dim()],
             blocks: (0..pool.threads())
                 .map(|_| packed.block_scratch())
                 .collect(),
@@ -137,21 +119,6 @@ impl RolloutScratch {
             path: Vec::with_capacity(16),
         }
     }
-}
-
-/// Splits `buf` (`width` values per slot) at the parts' slot bounds.
-fn split<'a, T>(
-    mut buf: &'a mut [T],
-    width: usize,
-    bounds: &[usize],
-) -> [&'a mut [T]; MAX_THREADS] {
-    let mut out: [&mut [T]; MAX_THREADS] = std::array::from_fn(|_| <&mut [T]>::default());
-    for (p, w) in bounds.windows(2).enumerate() {
-        let (mine, rest) = std::mem::take(&mut buf).split_at_mut((w[1] - w[0]) * width);
-        out[p] = mine;
-        buf = rest;
-    }
-    out
 }
 
 /// One plan's objective.
@@ -201,21 +168,22 @@ impl ModelObjective<'_> {
         let (obs, rest) = s.start.split_at(OBS_DIM);
         let (oh, rest) = rest.split_at(ho);
         let ah = &rest[..ha];
+        let v = &mut s.slots;
         for i in 0..n {
             let slot = (i % b) * r + i / b;
-            s.current[slot * OBS_DIM..(slot + 1) * OBS_DIM].copy_from_slice(obs);
-            s.obs_hist[slot * ho..(slot + 1) * ho].copy_from_slice(oh);
-            s.act_hist[slot * ha..(slot + 1) * ha].copy_from_slice(ah);
+            v.current[slot * OBS_DIM..(slot + 1) * OBS_DIM].copy_from_slice(obs);
+            v.obs_hist[slot * ho..(slot + 1) * ho].copy_from_slice(oh);
+            v.act_hist[slot * ha..(slot + 1) * ha].copy_from_slice(ah);
             for j in 0..dz {
                 let q = self.latent;
                 let e: f32 = StandardNormal.sample(&mut *self.rng);
-                s.z[slot * dz + j] = q.map_or(0.0, |q| q.mean[j] + e * q.sigma(j));
+                v.z[slot * dz + j] = q.map_or(0.0, |q| q.mean[j] + e * q.sigma(j));
             }
-            s.cost[slot] = 0.0;
+            v.cost[slot] = 0.0;
         }
         // Sized on the first evaluation (the horizon is the optimiser's); reused after.
         s.noise.resize(horizon * n * OBS_DIM, 0.0);
-        s.trail.resize(b * r * horizon * OBS_DIM, 0.0);
+        v.trail.resize(b * r * horizon * OBS_DIM, 0.0);
         let sampled = OBS_DIM.min(m.output_dim());
         for e in s.noise.chunks_exact_mut(OBS_DIM) {
             for v in &mut e[..sampled] {
@@ -268,41 +236,7 @@ impl ModelObjective<'_> {
             *v = p * slots / parts;
         }
         let bounds = &bounds[..=parts];
-        let (dz, din, dout) = (m.latent_dims, m.input_dim(), 2 * m.output_dim());
-        let (ho, ha) = (
-            layout.obs_history * OBS_DIM,
-            layout.action_history * ACTION_DIM,
-        );
-        let mut current = split(&mut s.current, OBS_DIM, bounds).into_iter();
-        let mut obs_hist = split(&mut s.obs_hist, ho, bounds).into_iter();
-        let mut act_hist = split(&mut s.act_hist, ha, bounds).into_iter();
-        let mut cost = split(&mut s.cost, 1, bounds).into_iter();
-        let mut trail = split(&mut s.trail, horizon * OBS_DIM, bounds).into_iter();
-        let mut input = split(&mut s.input, din, bounds).into_iter();
-        let mut output = split(&mut s.output, dout, bounds).into_iter();
-        let mut blocks = s.blocks.iter_mut();
-        let z = &s.z;
-        let work: [Mutex<Option<Part>>; MAX_THREADS] = std::array::from_fn(|p| {
-            let part = (p < parts).then(|| {
-                let (first, len) = (bounds[p], bounds[p + 1] - bounds[p]);
-                Part {
-                    first,
-                    len,
-                    current: current.next().unwrap_or_default(),
-                    obs_hist: obs_hist.next().unwrap_or_default(),
-                    act_hist: act_hist.next().unwrap_or_default(),
-                    z: &z[first * dz..(first + len) * dz],
-                    cost: cost.next().unwrap_or_default(),
-                    trail: trail.next().unwrap_or_default(),
-                    input: input.next().unwrap_or_default(),
-                    output: output.next().unwrap_or_default(),
-                    block: blocks
-                        .next()
-                        .unwrap_or_else(|| unreachable!("a scratch per thread")),
-                }
-            });
-            Mutex::new(part)
-        });
+        let work = s.slots.parts(m, layout, horizon, bounds, &mut s.blocks);
         s.pool.run(parts, &|p| {
             // Each part's lock is taken once, by the one thread that runs it.
             let mut guard = work[p].lock().unwrap_or_else(|e| e.into_inner());
@@ -323,7 +257,7 @@ impl ModelObjective<'_> {
         let r = n.div_ceil(b);
         let slot = |i: usize| (i % b) * r + i / b;
         for (i, c) in s.particle_cost[..n].iter_mut().enumerate() {
-            *c = s.cost[slot(i)];
+            *c = s.slots.cost[slot(i)];
         }
         s.path.clear();
         s.path.push([s.start[0], s.start[1], s.start[2]]);
@@ -331,7 +265,7 @@ impl ModelObjective<'_> {
             let mut mean = [0.0f32; OBS_DIM];
             for i in 0..k {
                 let tr = (slot(i) * horizon + t) * OBS_DIM;
-                for (m, c) in mean.iter_mut().zip(&s.trail[tr..tr + OBS_DIM]) {
+                for (m, c) in mean.iter_mut().zip(&s.slots.trail[tr..tr + OBS_DIM]) {
                     *m += c / k as f32;
                 }
             }

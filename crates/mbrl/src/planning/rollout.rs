@@ -9,9 +9,12 @@
 //! keeps one member for the whole horizon. The sampling noise is drawn before the parts run,
 //! in particle order, so results do not depend on how the batch is split.
 
+use std::sync::Mutex;
+
 use crate::inference::packed_ensemble::{BlockScratch, PackedEnsemble};
+use crate::inference::worker_pool::MAX_THREADS;
 use crate::model::gaussian_nll::SigmaBounds;
-use crate::model::history::{ACTION_DIM, OBS_DIM};
+use crate::model::history::{HistoryLayout, ACTION_DIM, OBS_DIM};
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cost::TrackingCost;
 use crate::planning::paths::Point;
@@ -40,6 +43,101 @@ pub(crate) struct Shared<'a> {
     /// History lengths (observations, actions).
     pub obs_history: usize,
     pub action_history: usize,
+}
+
+/// The per-slot buffers of a rollout: each particle's state and its network rows.
+#[derive(Debug, Clone)]
+pub(crate) struct SlotBuffers {
+    /// Current observation, histories (newest first), z, accumulated cost.
+    pub current: Vec<f32>,
+    pub obs_hist: Vec<f32>,
+    pub act_hist: Vec<f32>,
+    pub z: Vec<f32>,
+    pub cost: Vec<f32>,
+    /// The predicted observations of the last evaluation (`horizon × OBS_DIM` per slot;
+    /// sized by the first evaluation).
+    pub trail: Vec<f32>,
+    /// Network rows (compact: the varying inputs) and outputs.
+    pub input: Vec<f32>,
+    pub output: Vec<f32>,
+}
+
+/// Splits `buf` (`width` values per slot) at the parts' slot bounds.
+fn split<'a>(
+    mut buf: &'a mut [f32],
+    width: usize,
+    bounds: &[usize],
+) -> [&'a mut [f32]; MAX_THREADS] {
+    let mut out: [&mut [f32]; MAX_THREADS] = std::array::from_fn(|_| <&mut [f32]>::default());
+    for (p, w) in bounds.windows(2).enumerate() {
+        let (mine, rest) = std::mem::take(&mut buf).split_at_mut((w[1] - w[0]) * width);
+        out[p] = mine;
+        buf = rest;
+    }
+    out
+}
+
+impl SlotBuffers {
+    /// Buffers for `slots` slots of `model` with `layout`.
+    pub fn new(model: &ProbabilisticEnsemble, layout: HistoryLayout, slots: usize) -> Self {
+        Self {
+            current: vec![0.0; slots * OBS_DIM],
+            obs_hist: vec![0.0; slots * layout.obs_history * OBS_DIM],
+            act_hist: vec![0.0; slots * layout.action_history * ACTION_DIM],
+            z: vec![0.0; slots * model.latent_dims],
+            cost: vec![0.0; slots],
+            trail: Vec::new(),
+            input: vec![0.0; slots * model.input_dim()],
+            output: vec![0.0; slots * 2 * model.output_dim()],
+        }
+    }
+
+    /// The parts `bounds` marks out (slot `bounds[p]` to `bounds[p + 1]`), each with its
+    /// slices of every buffer and a block scratch, ready for the pool (one lock each).
+    pub fn parts<'a>(
+        &'a mut self,
+        model: &ProbabilisticEnsemble,
+        layout: HistoryLayout,
+        horizon: usize,
+        bounds: &[usize],
+        blocks: &'a mut [BlockScratch],
+    ) -> [Mutex<Option<Part<'a>>>; MAX_THREADS] {
+        let (dz, din, dout) = (model.latent_dims, model.input_dim(), 2 * model.output_dim());
+        let (ho, ha) = (
+            layout.obs_history * OBS_DIM,
+            layout.action_history * ACTION_DIM,
+        );
+        let mut current = split(&mut self.current, OBS_DIM, bounds).into_iter();
+        let mut obs_hist = split(&mut self.obs_hist, ho, bounds).into_iter();
+        let mut act_hist = split(&mut self.act_hist, ha, bounds).into_iter();
+        let mut cost = split(&mut self.cost, 1, bounds).into_iter();
+        let mut trail = split(&mut self.trail, horizon * OBS_DIM, bounds).into_iter();
+        let mut input = split(&mut self.input, din, bounds).into_iter();
+        let mut output = split(&mut self.output, dout, bounds).into_iter();
+        let mut blocks = blocks.iter_mut();
+        let z = &self.z;
+        let parts = bounds.len() - 1;
+        std::array::from_fn(|p| {
+            Mutex::new((p < parts).then(|| {
+                let (first, len) = (bounds[p], bounds[p + 1] - bounds[p]);
+                Part {
+                    first,
+                    len,
+                    current: current.next().unwrap_or_default(),
+                    obs_hist: obs_hist.next().unwrap_or_default(),
+                    act_hist: act_hist.next().unwrap_or_default(),
+                    z: &z[first * dz..(first + len) * dz],
+                    cost: cost.next().unwrap_or_default(),
+                    trail: trail.next().unwrap_or_default(),
+                    input: input.next().unwrap_or_default(),
+                    output: output.next().unwrap_or_default(),
+                    block: blocks
+                        .next()
+                        .unwrap_or_else(|| unreachable!("a block scratch per thread")),
+                }
+            }))
+        })
+    }
 }
 
 /// One part's slots `[first, first + len)` and its slices of the per-slot buffers.
