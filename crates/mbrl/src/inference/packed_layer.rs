@@ -78,9 +78,16 @@ impl PackedLayer {
         if kernel == Kernel::Portable {
             panels.push((0, dout));
         } else {
+            // Two vectors wide, then one; on the AVX-512 kernels a tail of at most 8 columns
+            // gets an 8-wide (ymm) panel.
+            let ymm_tail = lanes == 16;
             let mut c = 0;
             while c < dout {
-                let w = if dout - c > lanes { 2 * lanes } else { lanes };
+                let w = match dout - c {
+                    r if r > lanes => 2 * lanes,
+                    r if ymm_tail && r <= 8 => 8,
+                    _ => lanes,
+                };
                 panels.push((c, w));
                 c += w;
             }
@@ -246,6 +253,18 @@ impl PackedLayer {
                         )
                     }
                     #[cfg(target_arch = "x86_64")]
+                    (_, Format::F32) if w == 8 => {
+                        let panel = self.f32_weights.as_ptr().add(offset);
+                        let a = input.as_ptr();
+                        tiles_ymm(n, self.in_dim, a, panel, bias, cols, epilogue, store)
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::Bf16) if w == 8 => {
+                        let panel = self.bf16_weights.as_ptr().add(offset);
+                        let a = input_bf16.as_ptr();
+                        tiles_bf16_ymm(n, self.in_dim, a, panel, bias, cols, epilogue, store)
+                    }
+                    #[cfg(target_arch = "x86_64")]
                     (_, Format::F32) => {
                         let panel = self.f32_weights.as_ptr().add(offset);
                         tiles_avx512(
@@ -391,6 +410,71 @@ unsafe fn tiles_avx2(
             let a = a.add(i0 * k);
             let s = store.offset(i0, 0);
             tile_rows!(tile, NARROW_MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
+        }
+        i0 += m;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tiles_ymm(
+    n: usize,
+    k: usize,
+    a: *const f32,
+    panel: *const f32,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    use crate::inference::avx512_ymm::tile;
+    let mut i0 = 0;
+    while i0 < n {
+        let m = NARROW_MR.min(n - i0);
+        // SAFETY: as in `tiles_avx512`.
+        unsafe {
+            let a = a.add(i0 * k);
+            let s = store.offset(i0, 0);
+            tile_rows!(tile, NARROW_MR, m, 1, k, a, k, panel, bias, cols, epilogue, s);
+        }
+        i0 += m;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn tiles_bf16_ymm(
+    n: usize,
+    k: usize,
+    a: *const u16,
+    panel: *const u16,
+    bias: *const f32,
+    cols: usize,
+    epilogue: Epilogue,
+    store: Store,
+) {
+    use crate::inference::avx512_ymm::tile_bf16;
+    let mut i0 = 0;
+    while i0 < n {
+        let m = NARROW_MR.min(n - i0);
+        // SAFETY: as in `tiles_avx512`.
+        unsafe {
+            let a = a.add(i0 * k);
+            let s = store.offset(i0, 0);
+            tile_rows!(
+                tile_bf16,
+                NARROW_MR,
+                m,
+                1,
+                k / 2,
+                a,
+                k,
+                panel,
+                bias,
+                cols,
+                epilogue,
+                s
+            );
         }
         i0 += m;
     }
