@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Usage: scripts/bench_vs_mbrl.sh [--kernel K] [--out FILE]
+# Usage: scripts/bench_vs_mbrl.sh [--kernel K] [--baseline REV] [--out FILE]
 # The planner against mbrl-lib (PyTorch, CPU, 2 threads) and against the same ensemble in
 # plain PyTorch under torch.compile, side by side in one invocation: the references
 # ../shared/bench/mbrl_lib_bench.py and ../shared/bench/torch_compile_bench.py, and ours
@@ -12,17 +12,23 @@
 # Prints a table of ratios (our speed / theirs) and as its last line
 #   BENCH vs_mbrl kernel=<k> forward2k=<r> forward10k=<r> released=<r> default=<r> pets=<r>
 #     compiled200=<r> compiled1000=<r> compiled2000=<r>
-# (one line). The venv (torch, mbrl-lib and its dependencies from PyPI, several GB) is made
+# (one line). --baseline REV: also build REV's plan_step and ensemble_forward (a git
+# worktree under target/) and run them in the same rounds: a table of our speed over REV's
+# (the planner before a change, on this machine). The venv (torch, mbrl-lib and its dependencies from PyPI, several GB) is made
 # once in ${LF_BENCH_VENV:-~/.cache/latent-flight/mbrl-venv}, outside the repository.
-# The committed results/bench_vs_mbrl.md is scripts/bench_vs_mbrl.sh --kernel both --out results/bench_vs_mbrl.md
+# The committed results/bench_vs_mbrl.md is
+#   scripts/bench_vs_mbrl.sh --kernel "auto f32 avx2" --baseline b019900 --out results/bench_vs_mbrl.md
+# (b019900: the planner before issue 16).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 kernel=auto
 out=""
+baseline=""
 while [ $# -gt 0 ]; do
     case "$1" in
         --kernel) kernel="$2"; shift 2 ;;
+        --baseline) baseline="$2"; shift 2 ;;
         --out) out="$2"; shift 2 ;;
         *) echo "bench_vs_mbrl.sh: unknown argument $1" >&2; exit 2 ;;
     esac
@@ -46,6 +52,17 @@ if [ "$kernel" = both ]; then
         kernels="auto f32"
     fi
 fi
+base_bin=""
+if [ -n "$baseline" ]; then
+    tree="$root/target/bench-baseline"
+    rev=$(git rev-parse --verify "$baseline^{commit}")
+    echo "bench_vs_mbrl.sh: building the baseline $rev (cargo build --release -p mbrl --examples)..." >&2
+    git worktree remove --force "$tree" 2>/dev/null || rm -rf "$tree"
+    git worktree add --detach "$tree" "$rev" >/dev/null 2>&1
+    (cd "$tree" && CARGO_TARGET_DIR="$root/target/bench-baseline-target" cargo build --release -p mbrl --examples --quiet)
+    base_bin="$root/target/bench-baseline-target/release/examples"
+    git worktree remove --force "$tree"
+fi
 logs="$(mktemp -d)"
 trap 'rm -rf "$logs"' EXIT
 for round in 1 2; do
@@ -57,12 +74,17 @@ for round in 1 2; do
         target/release/examples/ensemble_forward --kernel "$k" --threads 2 --rows 2000 \
             --sizes 200,1000,2000,10000 > "$logs/forward.$k.$round"
     done
+    if [ -n "$base_bin" ]; then
+        echo "bench_vs_mbrl.sh: round $round: the baseline..." >&2
+        "$base_bin/plan_step" --preset all > "$logs/baseplan.$round"
+        "$base_bin/ensemble_forward" --rows 2000 > "$logs/baseforward.$round"
+    fi
     echo "bench_vs_mbrl.sh: round $round: torch.compile..." >&2
     "$venv/bin/python" "$bench/torch_compile_bench.py" > "$logs/compile.$round"
 done
-python3 - "$logs" "$out" $kernels <<'PY'
-import re, sys, platform, subprocess
-logs, out, kernels = sys.argv[1], sys.argv[2], sys.argv[3:]
+python3 - "$logs" "$out" "$baseline" $kernels <<'PY'
+import os, re, sys, platform, subprocess
+logs, out, baseline, kernels = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
 def read(name):
     return open(f"{logs}/{name}").read()
 def theirs(r):
@@ -101,7 +123,7 @@ except Exception:
     pass
 lines = [f"# The planner against mbrl-lib and torch.compile, side by side",
          "",
-         f"`scripts/bench_vs_mbrl.sh --kernel {'both' if len(kernels) > 1 else kernels[0]}`, one invocation: each side run twice, alternately; "
+         f"`scripts/bench_vs_mbrl.sh --kernel \"{' '.join(kernels)}\"" + (f" --baseline {baseline}" if baseline else "") + "`, one invocation: each side run twice, alternately; "
          "each side's better round counts. Ratios are our speed over theirs (> 1: ours faster); "
          "absolute times vary between machines and runs, the ratios are what compare.",
          "",
@@ -128,6 +150,26 @@ for k in kernels:
     line = f"BENCH vs_mbrl kernel={name} " + " ".join(f"{r}={ratios[r]:.2f}" for r in rows)
     lines += ["```", line, "```", ""]
     bench = bench or line
+if baseline:
+    # The baseline's own output formats: plan_step rows without a kernel column, and
+    # ensemble_forward rows of (rows, threads, p50 ms, ...).
+    def base(r):
+        p = read(f"baseplan.{r}")
+        plan = {m[0]: float(m[1]) for m in
+                re.findall(r"^\s*(released|default|pets)\s+\d+\s+\d+\s+\d+\s+([\d.]+)\s+[\d.]+", p, re.M)}
+        f = read(f"baseforward.{r}")
+        fwd = {int(m[0]): float(m[1]) for m in re.findall(r"^\s*(\d+)\s+2\s+([\d.]+)", f, re.M)}
+        return {"forward2k": fwd[2000], "forward10k": fwd[10000], "released": plan["released"],
+                "default": plan["default"], "pets": plan["pets"]}
+    bs = [base(r) for r in (1, 2)]
+    lines += [f"## Ours against the planner at `{baseline}`, same machine, same rounds", "",
+              "| work | " + " | ".join(f"`{ours(k, 1)[0]}` ratio" for k in kernels) + " | baseline ms (rounds) |",
+              "|---|" + "---|" * len(kernels) + "---|"]
+    for row in ["forward2k", "forward10k", "released", "default", "pets"]:
+        t = [b[row] for b in bs]
+        cells = [f"**{min(t) / min(ours(k, r)[1][row] for r in (1, 2)):.2f}**" for k in kernels]
+        lines.append(f"| {label[row].replace(' (vs mbrl-lib)', '')} | " + " | ".join(cells) + f" | {t[0]:.2f} / {t[1]:.2f} |")
+    lines.append("")
 text = "\n".join(lines)
 print(text)
 if out:
