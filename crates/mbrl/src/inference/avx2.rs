@@ -73,18 +73,23 @@ pub unsafe fn tile<const M: usize, const V: usize>(
     epilogue: Epilogue,
     store: Store,
 ) {
-    let mut acc = [[_mm256_setzero_ps(); V]; M];
-    for kk in 0..k {
-        let mut b = [_mm256_setzero_ps(); V];
-        for (v, bv) in b.iter_mut().enumerate() {
-            // SAFETY: row kk of the panel is inside it.
-            *bv = unsafe { _mm256_loadu_ps(panel.add((kk * V + v) * LANES)) };
-        }
+    // SAFETY (the loads): row kk of the panel and element (i, kk) of `a` are inside them.
+    let b = |kk: usize| -> [__m256; V] {
+        std::array::from_fn(|v| unsafe { _mm256_loadu_ps(panel.add((kk * V + v) * LANES)) })
+    };
+    let x = |i: usize, kk: usize| _mm256_set1_ps(unsafe { *a.add(i * lda + kk) });
+    // The first step initialises the accumulators (k ≥ 1 for every layer).
+    let b0 = b(0);
+    let mut acc: [[__m256; V]; M] = std::array::from_fn(|i| {
+        let xi = x(i, 0);
+        std::array::from_fn(|v| _mm256_mul_ps(xi, b0[v]))
+    });
+    for kk in 1..k {
+        let bk = b(kk);
         for (i, row) in acc.iter_mut().enumerate() {
-            // SAFETY: element (i, kk) of `a` is inside it.
-            let x = _mm256_set1_ps(unsafe { *a.add(i * lda + kk) });
-            for (r, &bv) in row.iter_mut().zip(&b) {
-                *r = _mm256_fmadd_ps(x, bv, *r);
+            let xi = x(i, kk);
+            for (r, &bv) in row.iter_mut().zip(&bk) {
+                *r = _mm256_fmadd_ps(xi, bv, *r);
             }
         }
     }

@@ -152,18 +152,24 @@ pub unsafe fn tile<const M: usize, const V: usize>(
     epilogue: Epilogue,
     store: Store,
 ) {
-    let mut acc = [[_mm512_setzero_ps(); V]; M];
-    for kk in 0..k {
-        let mut b = [_mm512_setzero_ps(); V];
-        for (v, bv) in b.iter_mut().enumerate() {
-            // SAFETY: row kk of the panel is inside it.
-            *bv = unsafe { _mm512_loadu_ps(panel.add((kk * V + v) * LANES)) };
-        }
+    // SAFETY (the loads): row kk of the panel and element (i, kk) of `a` are inside them.
+    let b = |kk: usize| -> [__m512; V] {
+        std::array::from_fn(|v| unsafe { _mm512_loadu_ps(panel.add((kk * V + v) * LANES)) })
+    };
+    let x = |i: usize, kk: usize| _mm512_set1_ps(unsafe { *a.add(i * lda + kk) });
+    // The first step initialises the accumulators (no zeroed array for the compiler to
+    // keep in memory); k ≥ 1 for every layer.
+    let b0 = b(0);
+    let mut acc: [[__m512; V]; M] = std::array::from_fn(|i| {
+        let xi = x(i, 0);
+        std::array::from_fn(|v| _mm512_mul_ps(xi, b0[v]))
+    });
+    for kk in 1..k {
+        let bk = b(kk);
         for (i, row) in acc.iter_mut().enumerate() {
-            // SAFETY: element (i, kk) of `a` is inside it.
-            let x = _mm512_set1_ps(unsafe { *a.add(i * lda + kk) });
-            for (r, &bv) in row.iter_mut().zip(&b) {
-                *r = _mm512_fmadd_ps(x, bv, *r);
+            let xi = x(i, kk);
+            for (r, &bv) in row.iter_mut().zip(&bk) {
+                *r = _mm512_fmadd_ps(xi, bv, *r);
             }
         }
     }

@@ -26,22 +26,32 @@ pub unsafe fn tile<const M: usize, const V: usize>(
     epilogue: Epilogue,
     store: Store,
 ) {
-    let mut acc = [[_mm512_setzero_ps(); V]; M];
-    for kp in 0..kpairs {
-        let mut b = [_mm512_setzero_si512(); V];
-        for (v, bv) in b.iter_mut().enumerate() {
-            // SAFETY: pair kp of the panel is inside it.
-            *bv = unsafe { _mm512_loadu_si512(panel.add((kp * V + v) * 2 * LANES).cast()) };
-        }
+    // SAFETY (the loads): pair kp of the panel and the pair (i, 2kp..2kp+2) of `a` are
+    // inside them (read unaligned); __m512i and __m512bh are both 64-byte vectors, any bits
+    // valid.
+    let b = |kp: usize| -> [__m512bh; V] {
+        std::array::from_fn(|v| unsafe {
+            std::mem::transmute(_mm512_loadu_si512(
+                panel.add((kp * V + v) * 2 * LANES).cast(),
+            ))
+        })
+    };
+    let x = |i: usize, kp: usize| -> __m512bh {
+        let pair = unsafe { a.add(i * lda + 2 * kp).cast::<i32>().read_unaligned() };
+        unsafe { std::mem::transmute(_mm512_set1_epi32(pair)) }
+    };
+    // The first pair initialises the accumulators (kpairs ≥ 1 for a bf16 layer).
+    let b0 = b(0);
+    let mut acc: [[__m512; V]; M] = std::array::from_fn(|i| {
+        let xi = x(i, 0);
+        std::array::from_fn(|v| _mm512_dpbf16_ps(_mm512_setzero_ps(), xi, b0[v]))
+    });
+    for kp in 1..kpairs {
+        let bk = b(kp);
         for (i, row) in acc.iter_mut().enumerate() {
-            // SAFETY: the pair (i, 2kp..2kp+2) of `a` is inside it (read unaligned).
-            let pair = unsafe { a.add(i * lda + 2 * kp).cast::<i32>().read_unaligned() };
-            // SAFETY: __m512i and __m512bh are both 64-byte vectors; any bits are valid.
-            let x: __m512bh = unsafe { std::mem::transmute(_mm512_set1_epi32(pair)) };
-            for (r, &bv) in row.iter_mut().zip(&b) {
-                // SAFETY: as above.
-                let w: __m512bh = unsafe { std::mem::transmute(bv) };
-                *r = _mm512_dpbf16_ps(*r, x, w);
+            let xi = x(i, kp);
+            for (r, &w) in row.iter_mut().zip(&bk) {
+                *r = _mm512_dpbf16_ps(*r, xi, w);
             }
         }
     }

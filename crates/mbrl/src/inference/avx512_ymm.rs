@@ -134,13 +134,16 @@ pub unsafe fn tile<const M: usize, const V: usize>(
     store: Store,
 ) {
     debug_assert_eq!(V, 1);
-    let mut acc = [_mm256_setzero_ps(); M];
-    for kk in 0..k {
-        // SAFETY: row kk of the panel and element (i, kk) of `a` are inside them.
-        let bv = unsafe { _mm256_loadu_ps(panel.add(kk * LANES)) };
+    // SAFETY (the loads): row kk of the panel and element (i, kk) of `a` are inside them.
+    let b = |kk: usize| unsafe { _mm256_loadu_ps(panel.add(kk * LANES)) };
+    let x = |i: usize, kk: usize| _mm256_set1_ps(unsafe { *a.add(i * lda + kk) });
+    // The first step initialises the accumulators (k ≥ 1).
+    let b0 = b(0);
+    let mut acc: [__m256; M] = std::array::from_fn(|i| _mm256_mul_ps(x(i, 0), b0));
+    for kk in 1..k {
+        let bk = b(kk);
         for (i, r) in acc.iter_mut().enumerate() {
-            let x = _mm256_set1_ps(unsafe { *a.add(i * lda + kk) });
-            *r = _mm256_fmadd_ps(x, bv, *r);
+            *r = _mm256_fmadd_ps(x(i, kk), bk, *r);
         }
     }
     // SAFETY: the caller's conditions.
@@ -166,16 +169,23 @@ pub unsafe fn tile_bf16<const M: usize, const V: usize>(
     store: Store,
 ) {
     debug_assert_eq!(V, 1);
-    let mut acc = [_mm256_setzero_ps(); M];
-    for kp in 0..kpairs {
-        // SAFETY: pair kp of the panel and the pair (i, 2kp..2kp+2) of `a` are inside them;
-        // __m256i and __m256bh are both 32-byte vectors, any bits valid.
-        let w: __m256bh =
-            unsafe { std::mem::transmute(_mm256_loadu_si256(panel.add(kp * 2 * LANES).cast())) };
+    // SAFETY (the loads): pair kp of the panel and the pair (i, 2kp..2kp+2) of `a` are
+    // inside them; __m256i and __m256bh are both 32-byte vectors, any bits valid.
+    let b = |kp: usize| -> __m256bh {
+        unsafe { std::mem::transmute(_mm256_loadu_si256(panel.add(kp * 2 * LANES).cast())) }
+    };
+    let x = |i: usize, kp: usize| -> __m256bh {
+        let pair = unsafe { a.add(i * lda + 2 * kp).cast::<i32>().read_unaligned() };
+        unsafe { std::mem::transmute(_mm256_set1_epi32(pair)) }
+    };
+    // The first pair initialises the accumulators (kpairs ≥ 1).
+    let b0 = b(0);
+    let mut acc: [__m256; M] =
+        std::array::from_fn(|i| _mm256_dpbf16_ps(_mm256_setzero_ps(), x(i, 0), b0));
+    for kp in 1..kpairs {
+        let bk = b(kp);
         for (i, r) in acc.iter_mut().enumerate() {
-            let pair = unsafe { a.add(i * lda + 2 * kp).cast::<i32>().read_unaligned() };
-            let x: __m256bh = unsafe { std::mem::transmute(_mm256_set1_epi32(pair)) };
-            *r = _mm256_dpbf16_ps(*r, x, w);
+            *r = _mm256_dpbf16_ps(*r, x(i, kp), bk);
         }
     }
     // SAFETY: the caller's conditions.
