@@ -1,14 +1,15 @@
 //! [`PackedEnsemble`]: a frozen [`EnsembleMlp`] packed once for one [`Kernel`], and its
 //! inference-only forward pass: rows go through all layers in blocks (of [`BLOCK_ROWS`]
-//! for the packed kernels, whose activations then stay in L1/L2; of [`PORTABLE_BLOCK_ROWS`]
-//! for matrixmultiply, which re-packs both operands on every call), each layer's bias and activation fused into the
-//! kernel's store, spread over a [`WorkerPool`]. Allocates nothing per pass.
+//! for the packed kernels, whose activations then stay in L1/L2; of
+//! [`PORTABLE_BLOCK_ROWS`] for matrixmultiply, which re-packs both operands on every call),
+//! each layer's bias and activation fused into the kernel's store, spread over a
+//! [`WorkerPool`]. Allocates nothing per pass.
+
+use std::sync::Mutex;
 
 use crate::inference::kernel::Kernel;
 use crate::inference::packed_layer::{Format, PackedLayer};
 use crate::inference::tile_output::{Epilogue, Store};
-use std::sync::Mutex;
-
 use crate::inference::worker_pool::{WorkerPool, MAX_THREADS};
 use crate::model::ensemble_mlp::EnsembleMlp;
 
@@ -46,8 +47,14 @@ pub struct BlockScratch {
 }
 
 impl PackedEnsemble {
-    /// Packs `net` for `kernel` (which must run on this CPU: see [`Kernel::select`]).
+    /// Packs `net` for `kernel`.
+    ///
+    /// # Panics
+    /// If this CPU cannot run `kernel` ([`Kernel::select`] checks a setting first).
     pub fn new(net: &EnsembleMlp, kernel: Kernel) -> Self {
+        if let Some(missing) = kernel.missing_feature() {
+            panic!("the {kernel} kernel needs {missing}, which this CPU lacks");
+        }
         let shape = net.shape();
         let last = net.layers.len() - 1;
         let layers = net
@@ -137,6 +144,11 @@ impl PackedEnsemble {
         let (din, dout) = (first.in_dim, self.output_dim);
         assert!(member < self.members, "member");
         assert_eq!(first.out_dim, self.layers[0].out_dim, "first layer width");
+        assert_eq!(
+            first.kernel(),
+            self.kernel,
+            "first layer packed for another kernel"
+        );
         assert!(x.len() >= n * din && out.len() >= n * dout, "forward sizes");
         let mut b0 = 0;
         while b0 < n {
@@ -190,7 +202,8 @@ impl PackedEnsemble {
                 _ => (layer.bias(member), self.activation),
             };
             let input: &[f32] = if li == 0 { x } else { cur_f };
-            // SAFETY: the store addresses `out` (nb × output_dim) or a scratch buffer of
+            // SAFETY: the kernel runs on this CPU (checked by `new`; `first` has the same
+            // one, asserted); the store addresses `out` (nb × output_dim) or a scratch buffer of
             // block_rows × widest ≥ nb × ld elements, distinct from the input; bf16 stores
             // only where the next layer is bf16, i.e. on the bf16 kernel.
             unsafe { layer.run(member, input, cur_b, nb, bias, epilogue, store) };

@@ -162,6 +162,11 @@ impl PackedLayer {
         Self::pack(&sub, members, kernel, Format::F32)
     }
 
+    /// The kernel it was packed for.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
     /// The layer's format.
     pub fn format(&self) -> Format {
         self.format
@@ -182,7 +187,8 @@ impl PackedLayer {
     /// to add (the member's own, or one with a shared part of the input folded in).
     ///
     /// # Safety
-    /// `store` addresses `n` rows of `out_dim` elements, in bf16 only on the bf16 kernel.
+    /// This CPU runs the layer's kernel ([`Kernel::missing_feature`] is `None`); `store`
+    /// addresses `n` rows of `out_dim` elements, in bf16 only on the bf16 kernel.
     #[allow(clippy::too_many_arguments)]
     pub unsafe fn run(
         &self,
