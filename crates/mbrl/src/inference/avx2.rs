@@ -4,6 +4,7 @@
 use std::arch::x86_64::*;
 
 use crate::inference::tile_output::{Epilogue, Store};
+use crate::model::fast_exp;
 
 /// Rows per tile.
 pub const MR: usize = 6;
@@ -16,17 +17,17 @@ pub const LANES: usize = 8;
 #[inline]
 fn exp(x: __m256) -> __m256 {
     let x = _mm256_min_ps(
-        _mm256_max_ps(x, _mm256_set1_ps(-87.3)),
-        _mm256_set1_ps(88.3),
+        _mm256_max_ps(x, _mm256_set1_ps(fast_exp::MIN_ARG)),
+        _mm256_set1_ps(fast_exp::MAX_ARG),
     );
     let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm256_mul_ps(
         x,
         _mm256_set1_ps(std::f32::consts::LOG2_E),
     ));
-    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_145_75), x);
-    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(1.428_606_8e-6), r);
-    let mut p = _mm256_set1_ps(0.001_388_889);
-    for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(fast_exp::LN2_HI), x);
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(fast_exp::LN2_LO), r);
+    let mut p = _mm256_set1_ps(fast_exp::POLY[0]);
+    for &c in &fast_exp::POLY[1..] {
         p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
     }
     let scale = _mm256_slli_epi32::<23>(_mm256_add_epi32(

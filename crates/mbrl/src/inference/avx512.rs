@@ -5,6 +5,7 @@
 use std::arch::x86_64::*;
 
 use crate::inference::tile_output::{Epilogue, Store};
+use crate::model::fast_exp;
 
 /// Rows per tile.
 pub const MR: usize = 12;
@@ -19,25 +20,21 @@ pub const LANES: usize = 16;
 fn exp<const LOW: bool>(x: __m512) -> __m512 {
     // Clamped above only: below, vscalefps underflows to 0; above, e^x = inf would make
     // the Newton step of the reciprocal inf · 0.
-    let x = _mm512_min_ps(x, _mm512_set1_ps(88.3));
+    let x = _mm512_min_ps(x, _mm512_set1_ps(fast_exp::MAX_ARG));
     let n = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
         _mm512_mul_ps(x, _mm512_set1_ps(std::f32::consts::LOG2_E)),
     );
-    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693_145_75), x);
-    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(1.428_606_8e-6), r);
-    let p = if LOW {
-        let mut p = _mm512_set1_ps(0.041_666_668);
-        for c in [0.166_666_67, 0.5, 1.0, 1.0] {
-            p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
-        }
-        p
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(fast_exp::LN2_HI), x);
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(fast_exp::LN2_LO), r);
+    let poly: &[f32] = if LOW {
+        &fast_exp::POLY_LOW
     } else {
-        let mut p = _mm512_set1_ps(0.001_388_889);
-        for c in [0.008_333_334, 0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0] {
-            p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
-        }
-        p
+        &fast_exp::POLY
     };
+    let mut p = _mm512_set1_ps(poly[0]);
+    for &c in &poly[1..] {
+        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
+    }
     _mm512_scalef_ps(p, n)
 }
 

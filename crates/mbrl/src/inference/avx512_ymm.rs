@@ -6,6 +6,7 @@
 use std::arch::x86_64::*;
 
 use crate::inference::tile_output::{Epilogue, Store};
+use crate::model::fast_exp;
 
 /// Lanes per vector.
 pub const LANES: usize = 8;
@@ -14,27 +15,19 @@ pub const LANES: usize = 8;
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 #[inline]
 fn exp<const LOW: bool>(x: __m256) -> __m256 {
-    let x = _mm256_min_ps(x, _mm256_set1_ps(88.3));
+    let x = _mm256_min_ps(x, _mm256_set1_ps(fast_exp::MAX_ARG));
     let n = _mm256_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
         _mm256_mul_ps(x, _mm256_set1_ps(std::f32::consts::LOG2_E)),
     );
-    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_145_75), x);
-    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(1.428_606_8e-6), r);
-    let coefficients: &[f32] = if LOW {
-        &[0.041_666_668, 0.166_666_67, 0.5, 1.0, 1.0]
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(fast_exp::LN2_HI), x);
+    let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(fast_exp::LN2_LO), r);
+    let poly: &[f32] = if LOW {
+        &fast_exp::POLY_LOW
     } else {
-        &[
-            0.001_388_889,
-            0.008_333_334,
-            0.041_666_668,
-            0.166_666_67,
-            0.5,
-            1.0,
-            1.0,
-        ]
+        &fast_exp::POLY
     };
-    let mut p = _mm256_set1_ps(coefficients[0]);
-    for &c in &coefficients[1..] {
+    let mut p = _mm256_set1_ps(poly[0]);
+    for &c in &poly[1..] {
         p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
     }
     _mm256_scalef_ps(p, n)

@@ -57,6 +57,49 @@ fn lanes(kernel: Kernel, narrow: bool) -> usize {
 /// Rows per tile of the narrow output layer on the AVX2 tile (12 ymm accumulators).
 const NARROW_MR: usize = 12;
 
+/// Dispatches a tile to its `M` (rows, 1..=MR) and `V` (vectors per row, 1 or 2) instance.
+macro_rules! tile_rows {
+    ($tile:ident, $mr:expr, $m:expr, $v:expr, $($arg:expr),*) => {{
+        macro_rules! inst {
+            ($vv:literal) => {
+                match $m {
+                    1 => $tile::<1, $vv>($($arg),*),
+                    2 => $tile::<2, $vv>($($arg),*),
+                    3 => $tile::<3, $vv>($($arg),*),
+                    4 => $tile::<4, $vv>($($arg),*),
+                    5 => $tile::<5, $vv>($($arg),*),
+                    6 => $tile::<6, $vv>($($arg),*),
+                    7 => $tile::<7, $vv>($($arg),*),
+                    8 => $tile::<8, $vv>($($arg),*),
+                    9 => $tile::<9, $vv>($($arg),*),
+                    10 => $tile::<10, $vv>($($arg),*),
+                    11 => $tile::<11, $vv>($($arg),*),
+                    _ => $tile::<12, $vv>($($arg),*),
+                }
+            };
+        }
+        debug_assert!((1..=$mr).contains(&$m));
+        if $v == 2 { inst!(2) } else { inst!(1) }
+    }};
+}
+
+/// Runs `$tile` over `$n` rows, `$mr` at a time (the last tile shorter): rows of `$a`
+/// (row stride `$k`, `$kloop` steps of the tile's k loop), the rest as [`tile_rows`].
+#[cfg(target_arch = "x86_64")]
+macro_rules! over_rows {
+    ($tile:ident, $mr:expr, $n:expr, $k:expr, $kloop:expr, $a:expr, $v:expr,
+     $panel:expr, $bias:expr, $cols:expr, $epilogue:expr, $store:expr) => {{
+        let mut i0 = 0;
+        while i0 < $n {
+            let m = $mr.min($n - i0);
+            let a = $a.add(i0 * $k);
+            let s = $store.offset(i0, 0);
+            tile_rows!($tile, $mr, m, $v, $kloop, a, $k, $panel, $bias, $cols, $epilogue, s);
+            i0 += m;
+        }
+    }};
+}
+
 impl PackedLayer {
     /// Packs the layer `l` of `members` members for `kernel` in `format` (bf16 only on the
     /// bf16 kernel and for an even input width).
@@ -207,6 +250,7 @@ impl PackedLayer {
         }
         let base = member * self.member_len;
         let mut offset = base;
+        let k = self.in_dim;
         for &(c0, w) in &self.panels {
             // SAFETY: the panel's weights, the bias's columns c0.. and the input rows are
             // inside their buffers (asserted above, and by packing); the store's by the
@@ -228,76 +272,119 @@ impl PackedLayer {
                     ),
                     #[cfg(target_arch = "x86_64")]
                     (Kernel::Avx2, Format::F32) => {
-                        let panel = self.f32_weights.as_ptr().add(offset);
-                        tiles_avx2(
-                            crate::inference::avx2::MR,
+                        use crate::inference::avx2::{tile, LANES, MR};
+                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
+                        over_rows!(
+                            tile,
+                            MR,
                             n,
-                            self.in_dim,
+                            k,
+                            k,
                             input.as_ptr(),
+                            v,
                             panel,
-                            w,
                             bias,
                             cols,
                             epilogue,
-                            store,
+                            store
                         )
                     }
                     #[cfg(target_arch = "x86_64")]
                     (_, Format::F32) if self.narrow => {
-                        let panel = self.f32_weights.as_ptr().add(offset);
-                        tiles_avx2(
+                        use crate::inference::avx2::{tile, LANES};
+                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
+                        over_rows!(
+                            tile,
                             NARROW_MR,
                             n,
-                            self.in_dim,
+                            k,
+                            k,
                             input.as_ptr(),
+                            v,
                             panel,
-                            w,
                             bias,
                             cols,
                             epilogue,
-                            store,
+                            store
                         )
                     }
                     #[cfg(target_arch = "x86_64")]
                     (_, Format::F32) if w == 8 => {
+                        use crate::inference::avx512_ymm::tile;
                         let panel = self.f32_weights.as_ptr().add(offset);
-                        let a = input.as_ptr();
-                        tiles_ymm(n, self.in_dim, a, panel, bias, cols, epilogue, store)
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::Bf16) if w == 8 => {
-                        let panel = self.bf16_weights.as_ptr().add(offset);
-                        let a = input_bf16.as_ptr();
-                        tiles_bf16_ymm(n, self.in_dim, a, panel, bias, cols, epilogue, store)
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::F32) => {
-                        let panel = self.f32_weights.as_ptr().add(offset);
-                        tiles_avx512(
+                        over_rows!(
+                            tile,
+                            NARROW_MR,
                             n,
-                            self.in_dim,
+                            k,
+                            k,
                             input.as_ptr(),
+                            1,
                             panel,
-                            w,
                             bias,
                             cols,
                             epilogue,
-                            store,
+                            store
+                        )
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::Bf16) if w == 8 => {
+                        use crate::inference::avx512_ymm::tile_bf16;
+                        let panel = self.bf16_weights.as_ptr().add(offset);
+                        let a = input_bf16.as_ptr();
+                        over_rows!(
+                            tile_bf16,
+                            NARROW_MR,
+                            n,
+                            k,
+                            k / 2,
+                            a,
+                            1,
+                            panel,
+                            bias,
+                            cols,
+                            epilogue,
+                            store
+                        )
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    (_, Format::F32) => {
+                        use crate::inference::avx512::{tile, LANES, MR};
+                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
+                        over_rows!(
+                            tile,
+                            MR,
+                            n,
+                            k,
+                            k,
+                            input.as_ptr(),
+                            v,
+                            panel,
+                            bias,
+                            cols,
+                            epilogue,
+                            store
                         )
                     }
                     #[cfg(target_arch = "x86_64")]
                     (_, Format::Bf16) => {
-                        let panel = self.bf16_weights.as_ptr().add(offset);
-                        tiles_bf16(
+                        use crate::inference::avx512::{LANES, MR};
+                        use crate::inference::avx512_bf16::tile;
+                        let (panel, v) = (self.bf16_weights.as_ptr().add(offset), w / LANES);
+                        let a = input_bf16.as_ptr();
+                        over_rows!(
+                            tile,
+                            MR,
                             n,
-                            self.in_dim,
-                            input_bf16.as_ptr(),
+                            k,
+                            k / 2,
+                            a,
+                            v,
                             panel,
-                            w,
                             bias,
                             cols,
                             epilogue,
-                            store,
+                            store
                         )
                     }
                     #[cfg(not(target_arch = "x86_64"))]
@@ -306,182 +393,5 @@ impl PackedLayer {
             }
             offset += self.in_dim * w;
         }
-    }
-}
-
-/// Dispatches a tile to its `M` (rows, 1..=MR) and `V` (vectors per row, 1 or 2) instance.
-macro_rules! tile_rows {
-    ($tile:ident, $mr:expr, $m:expr, $v:expr, $($arg:expr),*) => {{
-        macro_rules! inst {
-            ($vv:literal) => {
-                match $m {
-                    1 => $tile::<1, $vv>($($arg),*),
-                    2 => $tile::<2, $vv>($($arg),*),
-                    3 => $tile::<3, $vv>($($arg),*),
-                    4 => $tile::<4, $vv>($($arg),*),
-                    5 => $tile::<5, $vv>($($arg),*),
-                    6 => $tile::<6, $vv>($($arg),*),
-                    7 => $tile::<7, $vv>($($arg),*),
-                    8 => $tile::<8, $vv>($($arg),*),
-                    9 => $tile::<9, $vv>($($arg),*),
-                    10 => $tile::<10, $vv>($($arg),*),
-                    11 => $tile::<11, $vv>($($arg),*),
-                    _ => $tile::<12, $vv>($($arg),*),
-                }
-            };
-        }
-        debug_assert!((1..=$mr).contains(&$m));
-        if $v == 2 { inst!(2) } else { inst!(1) }
-    }};
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tiles_avx512(
-    n: usize,
-    k: usize,
-    a: *const f32,
-    panel: *const f32,
-    width: usize,
-    bias: *const f32,
-    cols: usize,
-    epilogue: Epilogue,
-    store: Store,
-) {
-    use crate::inference::avx512::{tile, LANES, MR};
-    let v = width / LANES;
-    let mut i0 = 0;
-    while i0 < n {
-        let m = MR.min(n - i0);
-        // SAFETY: rows i0..i0+m of the input and the store (the caller's conditions).
-        unsafe {
-            let a = a.add(i0 * k);
-            let s = store.offset(i0, 0);
-            tile_rows!(tile, MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
-        }
-        i0 += m;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tiles_bf16(
-    n: usize,
-    k: usize,
-    a: *const u16,
-    panel: *const u16,
-    width: usize,
-    bias: *const f32,
-    cols: usize,
-    epilogue: Epilogue,
-    store: Store,
-) {
-    use crate::inference::avx512::{LANES, MR};
-    use crate::inference::avx512_bf16::tile;
-    let v = width / LANES;
-    let mut i0 = 0;
-    while i0 < n {
-        let m = MR.min(n - i0);
-        // SAFETY: as in `tiles_avx512`.
-        unsafe {
-            let a = a.add(i0 * k);
-            let s = store.offset(i0, 0);
-            tile_rows!(tile, MR, m, v, k / 2, a, k, panel, bias, cols, epilogue, s);
-        }
-        i0 += m;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tiles_avx2(
-    mr: usize,
-    n: usize,
-    k: usize,
-    a: *const f32,
-    panel: *const f32,
-    width: usize,
-    bias: *const f32,
-    cols: usize,
-    epilogue: Epilogue,
-    store: Store,
-) {
-    use crate::inference::avx2::{tile, LANES};
-    let v = width / LANES;
-    let mut i0 = 0;
-    while i0 < n {
-        let m = mr.min(n - i0);
-        // SAFETY: as in `tiles_avx512`.
-        unsafe {
-            let a = a.add(i0 * k);
-            let s = store.offset(i0, 0);
-            tile_rows!(tile, NARROW_MR, m, v, k, a, k, panel, bias, cols, epilogue, s);
-        }
-        i0 += m;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tiles_ymm(
-    n: usize,
-    k: usize,
-    a: *const f32,
-    panel: *const f32,
-    bias: *const f32,
-    cols: usize,
-    epilogue: Epilogue,
-    store: Store,
-) {
-    use crate::inference::avx512_ymm::tile;
-    let mut i0 = 0;
-    while i0 < n {
-        let m = NARROW_MR.min(n - i0);
-        // SAFETY: as in `tiles_avx512`.
-        unsafe {
-            let a = a.add(i0 * k);
-            let s = store.offset(i0, 0);
-            tile_rows!(tile, NARROW_MR, m, 1, k, a, k, panel, bias, cols, epilogue, s);
-        }
-        i0 += m;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tiles_bf16_ymm(
-    n: usize,
-    k: usize,
-    a: *const u16,
-    panel: *const u16,
-    bias: *const f32,
-    cols: usize,
-    epilogue: Epilogue,
-    store: Store,
-) {
-    use crate::inference::avx512_ymm::tile_bf16;
-    let mut i0 = 0;
-    while i0 < n {
-        let m = NARROW_MR.min(n - i0);
-        // SAFETY: as in `tiles_avx512`.
-        unsafe {
-            let a = a.add(i0 * k);
-            let s = store.offset(i0, 0);
-            tile_rows!(
-                tile_bf16,
-                NARROW_MR,
-                m,
-                1,
-                k / 2,
-                a,
-                k,
-                panel,
-                bias,
-                cols,
-                epilogue,
-                s
-            );
-        }
-        i0 += m;
     }
 }
