@@ -12,7 +12,8 @@
 # Prints a table of ratios (our speed / theirs) and as its last line
 #   BENCH vs_mbrl kernel=<k> forward2k=<r> forward10k=<r> released=<r> default=<r> pets=<r>
 #     compiled200=<r> compiled1000=<r> compiled2000=<r>
-# (one line). --baseline REV: also build REV's plan_step and ensemble_forward (a git
+# (one line). Each round also runs the kernel_roof example (this CPU's register-only roofs
+# and one 200 × 200 layer through each kernel, one thread). --baseline REV: also build REV's plan_step and ensemble_forward (a git
 # worktree under target/) and run them in the same rounds: a table of our speed over REV's
 # (the planner before a change, on this machine). The venv (torch, mbrl-lib and its dependencies from PyPI, several GB) is made
 # once in ${LF_BENCH_VENV:-~/.cache/latent-flight/mbrl-venv}, outside the repository.
@@ -79,6 +80,7 @@ for round in 1 2; do
         "$base_bin/plan_step" --preset all > "$logs/baseplan.$round"
         "$base_bin/ensemble_forward" --rows 2000 > "$logs/baseforward.$round"
     fi
+    target/release/examples/kernel_roof > "$logs/roof.$round"
     echo "bench_vs_mbrl.sh: round $round: torch.compile..." >&2
     "$venv/bin/python" "$bench/torch_compile_bench.py" > "$logs/compile.$round"
 done
@@ -150,6 +152,20 @@ for k in kernels:
     line = f"BENCH vs_mbrl kernel={name} " + " ".join(f"{r}={ratios[r]:.2f}" for r in rows)
     lines += ["```", line, "```", ""]
     bench = bench or line
+roofs = []
+for r in (1, 2):
+    m = re.search(r"^BENCH kernel_roof (.*)$", read(f"roof.{r}"), re.M)
+    roofs.append(dict(kv.split("=") for kv in m.group(1).split()))
+names = {"fma512": "f32 FMA, zmm, register-only loop", "fma256": "f32 FMA, ymm, register-only loop",
+         "dpbf16": "bf16 dot products (vdpbf16ps), zmm, register-only loop",
+         "layer_f32": "a 200 × 200 SiLU layer of 96 rows, best f32 kernel",
+         "layer_bf16": "the same layer on the bf16 kernel"}
+lines += ["## This CPU's roofs against the kernels (`kernel_roof`, one thread, GFLOP/s)", "",
+          "| what | rounds | better |", "|---|---|---|"]
+for key, name in names.items():
+    vals = [float(x[key]) for x in roofs]
+    lines.append(f"| {name} | {vals[0]:.1f} / {vals[1]:.1f} | **{max(vals):.1f}** |")
+lines.append("")
 if baseline:
     # The baseline's own output formats: plan_step rows without a kernel column, and
     # ensemble_forward rows of (rows, threads, p50 ms, ...).
