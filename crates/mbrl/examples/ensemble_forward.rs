@@ -54,16 +54,6 @@ fn measure(
     (p50, percentile(&ms, 0.99), flops / (p50 * 1e-3) / 1e9)
 }
 
-fn kernels(setting: &str) -> Result<Vec<Kernel>, Box<dyn std::error::Error>> {
-    if setting == "all" {
-        return Ok(Kernel::ALL
-            .into_iter()
-            .filter(|k| k.missing_feature().is_none())
-            .collect());
-    }
-    Ok(vec![Kernel::select(Some(setting))?])
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut rows = 10_000usize;
     let mut kernel = std::env::var(KERNEL_ENV).unwrap_or_else(|_| "auto".to_owned());
@@ -85,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let kernels = kernels(&kernel)?;
+    let kernels = Kernel::select_list(&kernel)?;
     let shape = EnsembleShape {
         members: 5,
         input_dim: 67,
@@ -99,16 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (seed >> 8) as f32 / (1u32 << 24) as f32
     });
     println!("ensemble_forward: 5 members, 67 -> 200 -> 200 -> 200 -> 6, SiLU");
-    println!(
-        "kernels: {} (auto: {}, f32: {})",
-        kernels
-            .iter()
-            .map(|k| k.name())
-            .collect::<Vec<_>>()
-            .join(", "),
-        Kernel::detect(),
-        Kernel::detect_f32()
-    );
+    println!("{}", Kernel::report(&kernels));
     println!(
         "{:>12} {:>8} {:>8} {:>10} {:>10} {:>10}",
         "kernel", "rows", "threads", "p50 ms", "p99 ms", "GFLOP/s"

@@ -151,25 +151,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rng.random()
     })
     .with_latent(1);
-    let kernels: Vec<Kernel> = if kernel == "all" {
-        Kernel::ALL
-            .into_iter()
-            .filter(|k| k.missing_feature().is_none())
-            .collect()
-    } else {
-        vec![Kernel::select(Some(&kernel))?]
-    };
+    let kernels = Kernel::select_list(&kernel)?;
     println!("plan_step: CEM, TS-inf, H {H}, 5 x (67 -> 200 -> 200 -> 200 -> 6), 2 threads");
-    println!(
-        "kernels: {} (auto: {}, f32: {})",
-        kernels
-            .iter()
-            .map(|k| k.name())
-            .collect::<Vec<_>>()
-            .join(", "),
-        Kernel::detect(),
-        Kernel::detect_f32()
-    );
+    println!("{}", Kernel::report(&kernels));
     println!(
         "{:>12} {:>10} {:>6} {:>9} {:>6} {:>10} {:>10} {:>9}",
         "kernel", "preset", "pop", "particles", "iters", "p50 ms", "p99 ms", "GFLOP/s"

@@ -11,10 +11,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn kernels() -> Vec<Kernel> {
-    let k: Vec<Kernel> = Kernel::ALL
-        .into_iter()
-        .filter(|k| k.missing_feature().is_none())
-        .collect();
+    let k = Kernel::available();
     println!("kernels on this CPU: {k:?}");
     k
 }

@@ -299,10 +299,7 @@ fn the_split_rollout_matches_the_sequential_one_on_every_kernel_and_thread_count
         .collect();
     let (want, want_path) =
         sequential_rollout(&model, &history, &q, &goals, &cost, &seqs, pop, k, 5);
-    for kernel in Kernel::ALL
-        .into_iter()
-        .filter(|k| k.missing_feature().is_none())
-    {
+    for kernel in Kernel::available() {
         let tolerance = if kernel.is_f32() { 1e-4 } else { 2e-2 };
         for threads in [1, 2, 3] {
             let mut scratch = RolloutScratch::new(&model, &history, pop, k, threads, kernel);

@@ -149,6 +149,35 @@ impl Kernel {
         }
     }
 
+    /// Every kernel this CPU runs, fastest first.
+    pub fn available() -> Vec<Kernel> {
+        Kernel::ALL
+            .into_iter()
+            .filter(|k| k.missing_feature().is_none())
+            .collect()
+    }
+
+    /// The kernels a benchmark's `setting` names: `all` ([`Kernel::available`]) or the one
+    /// [`Kernel::select`] gives.
+    pub fn select_list(setting: &str) -> Result<Vec<Kernel>, KernelError> {
+        match setting.trim() {
+            "all" => Ok(Kernel::available()),
+            one => Ok(vec![Kernel::select(Some(one))?]),
+        }
+    }
+
+    /// `kernels: a, b (auto: …, f32: …)`: the line a benchmark prints first (scripts read
+    /// its first name).
+    pub fn report(kernels: &[Kernel]) -> String {
+        let names: Vec<&str> = kernels.iter().map(|k| k.name()).collect();
+        format!(
+            "kernels: {} (auto: {}, f32: {})",
+            names.join(", "),
+            Kernel::detect(),
+            Kernel::detect_f32()
+        )
+    }
+
     /// The kernel `LF_KERNEL` names (`Ok(None)` when it is unset).
     pub fn from_env() -> Result<Option<Kernel>, KernelError> {
         std::env::var(KERNEL_ENV)
@@ -184,6 +213,9 @@ mod tests {
         assert!(Kernel::detect_f32().is_f32());
         assert!(Kernel::ALL.contains(&Kernel::detect()));
         assert_eq!(Kernel::select(Some("portable")), Ok(Kernel::Portable));
+        assert_eq!(Kernel::select_list("all"), Ok(Kernel::available()));
+        assert_eq!(Kernel::select_list("portable"), Ok(vec![Kernel::Portable]));
+        assert!(Kernel::available().contains(&Kernel::Portable));
     }
 
     #[test]

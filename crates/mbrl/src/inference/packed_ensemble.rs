@@ -94,16 +94,6 @@ impl PackedEnsemble {
         self.kernel
     }
 
-    /// Members.
-    pub fn members(&self) -> usize {
-        self.members
-    }
-
-    /// The layers, input first.
-    pub fn layers(&self) -> &[PackedLayer] {
-        &self.layers
-    }
-
     /// Buffers for one thread.
     pub fn block_scratch(&self) -> BlockScratch {
         let n = self.block_rows * self.widest;
