@@ -45,4 +45,10 @@ impl PayloadObservation {
     pub fn track(&self) -> Option<TrackState> {
         TrackState::from_wire(self.track_state)
     }
+
+    /// Whether the payload's position is usable: tracked now, or held through a short gap
+    /// (what the estimator learns from and the planner plans from).
+    pub fn is_tracked(&self) -> bool {
+        matches!(self.track(), Some(TrackState::Stable | TrackState::Held))
+    }
 }

@@ -99,6 +99,13 @@ pub struct ClockConfig {
     pub lockstep_timeout_s: f64,
 }
 
+impl ClockConfig {
+    /// The control period in nanoseconds (at least 1).
+    pub fn period_ns(&self) -> u64 {
+        ((self.period_s * 1e9) as u64).max(1)
+    }
+}
+
 fn default_period_s() -> f64 {
     0.25
 }

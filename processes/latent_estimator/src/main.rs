@@ -1,13 +1,9 @@
-//! `latent_estimator`: forms transitions (o_k, a_k, o_{k+1}) from the observations and the
-//! commands of each tick, keeps those since the last task change (`TaskEvent`), runs online
-//! inference of the latent posterior through the frozen model and publishes
-//! `LatentEstimate{k}` every tick. Lockstep: a fixed number of inference steps per tick.
+//! `latent_estimator`: the estimator process ([`latent_estimator::EstimatorNode`] on the bus).
 
 use std::process::ExitCode;
 
 use clap::Parser;
-
-mod run;
+use latent_estimator::{Estimator, EstimatorConfig, EstimatorNode, ESTIMATOR_NICE};
 
 #[derive(Debug, Parser)]
 #[command(about = "Online latent inference for latent-flight")]
@@ -20,7 +16,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let ctx = cli.process.start("latent_estimator")?;
-        let cfg = run::EstimatorConfig::from_mission(&ctx.mission)?;
-        run::run(&cfg, &ctx)
+        let cfg = EstimatorConfig::from_mission(&ctx.mission)?;
+        if let Err(e) = runtime::lower_priority(ESTIMATOR_NICE) {
+            tracing::warn!("could not lower the estimator's priority: {e}");
+        }
+        let mut node = EstimatorNode::new(Estimator::new(cfg, ctx.seed)?);
+        runtime::drive(&mut node, &ctx)?;
+        Ok(ExitCode::SUCCESS)
     })
 }

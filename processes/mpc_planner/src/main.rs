@@ -1,13 +1,9 @@
-//! `mpc_planner`: each tick, the latest observation (and, for the `latent` controller, the
-//! tick's latent estimate) goes through the configured controller; the command is published
-//! with its diagnostics and the waypoints. Lockstep: waits for observation k and estimate k,
-//! answers command k.
+//! `mpc_planner`: the planner process ([`mpc_planner::PlannerNode`] on the bus).
 
 use std::process::ExitCode;
 
 use clap::Parser;
-
-mod run;
+use mpc_planner::{PlannerConfig, PlannerNode};
 
 #[derive(Debug, Parser)]
 #[command(about = "Model-predictive planner of latent-flight")]
@@ -24,8 +20,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let ctx = cli.process.start("mpc_planner")?;
-        let mut cfg = run::PlannerConfig::from_mission(&ctx.mission)?;
+        let mut cfg = PlannerConfig::from_mission(&ctx.mission)?;
         cfg.rejoin = cli.rejoin;
-        run::run(&cfg, &ctx)
+        let mut node = PlannerNode::new(cfg, ctx.seed, &ctx.clock)?;
+        runtime::drive(&mut node, &ctx)?;
+        Ok(ExitCode::SUCCESS)
     })
 }

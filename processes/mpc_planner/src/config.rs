@@ -1,0 +1,182 @@
+//! The `[mpc_planner]` section of a mission file.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use mbrl::inference::kernel::{Kernel, KERNEL_ENV};
+use mbrl::planning::controllers::{ControllerKind, PidGains};
+use mbrl::planning::paths::{circle, figure8, hover, sine, square, Path, DEFAULT_AREA};
+use mbrl::planning::probe::ProbeConfig;
+use runtime::config::MissionFile;
+use serde::Deserialize;
+use shared_types::MAX_HORIZON;
+
+/// The `[mpc_planner]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// `latent`, `known_latent`, `history`, `no_history` or `pid`.
+    pub controller: String,
+    /// `hover`, `square`, `circle`, `figure8` or `sine`.
+    pub path: String,
+    /// Model file (model-based controllers), relative to the mission file.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+    /// The true latent, for `known_latent`.
+    #[serde(default)]
+    pub known_latent: Option<Vec<f32>>,
+    /// CEM population.
+    #[serde(default = "d_pop")]
+    pub population: usize,
+    /// CEM elites.
+    #[serde(default = "d_elites")]
+    pub elites: usize,
+    /// CEM iterations.
+    #[serde(default = "d_iters")]
+    pub iterations: u32,
+    /// Particles per candidate (TS∞).
+    #[serde(default = "d_particles")]
+    pub particles: usize,
+    /// Planning horizon in ticks.
+    #[serde(default = "d_horizon")]
+    pub horizon: usize,
+    /// Time budget of one plan (the anytime deadline).
+    #[serde(default = "d_budget")]
+    pub budget_ms: u64,
+    /// Distance (normalised image units) at which the first waypoint counts as reached.
+    #[serde(default = "d_tol")]
+    pub start_tolerance: f32,
+    /// Scale of the observation dimensions in the cost.
+    #[serde(default = "d_sigma")]
+    pub obs_sigma: [f32; 3],
+    /// Real time: after this long without seeing the payload (lost, or no fresh frame), the
+    /// planner stops commanding, so the drone side hovers and then lands (`tello_link`'s
+    /// `land_after_s`) rather than hover blind until the battery is flat. 0: never.
+    #[serde(default = "d_blind")]
+    pub blind_land_after_s: f64,
+    /// The PID controller's gains (`controller = "pid"`).
+    #[serde(default)]
+    pub pid: PidGains,
+    /// The dither after each task change (`controller = "latent"`; off by default).
+    #[serde(default)]
+    pub probe: ProbeConfig,
+    /// The rollouts' inference kernel: `auto` (the fastest this CPU runs: bf16 where it has
+    /// AVX512-BF16), `f32` (the fastest f32 one) or one of `avx512-bf16`, `avx512`, `avx2`,
+    /// `portable`. `LF_KERNEL`, when set, overrides it.
+    #[serde(default = "d_kernel")]
+    pub kernel: String,
+    /// Join the path at the waypoint nearest the payload (`mpc_planner --rejoin`, a restart
+    /// while the drone flies), not at its start. Not a mission key.
+    #[serde(skip)]
+    pub rejoin: bool,
+}
+
+fn d_pop() -> usize {
+    200
+}
+fn d_elites() -> usize {
+    20
+}
+fn d_iters() -> u32 {
+    4
+}
+fn d_particles() -> usize {
+    5
+}
+fn d_horizon() -> usize {
+    5
+}
+fn d_budget() -> u64 {
+    150
+}
+fn d_tol() -> f32 {
+    0.05
+}
+fn d_sigma() -> [f32; 3] {
+    [0.1, 0.1, 2e-4]
+}
+fn d_blind() -> f64 {
+    5.0
+}
+fn d_kernel() -> String {
+    "auto".to_owned()
+}
+
+impl PlannerConfig {
+    /// Reads and checks `[mpc_planner]`.
+    pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        let mut cfg: PlannerConfig = mission.section("mpc_planner")?;
+        cfg.model = cfg.model.map(|m| mission.resolve(&m));
+        if ControllerKind::from_name(&cfg.controller).is_none() {
+            bail!(mission.invalid(
+                "mpc_planner.controller",
+                format!(
+                    "{:?}: one of latent, known_latent, history, no_history, pid",
+                    cfg.controller
+                )
+            ));
+        }
+        if path_named(&cfg.path, DEFAULT_AREA).is_none() {
+            bail!(mission.invalid(
+                "mpc_planner.path",
+                format!(
+                    "{:?}: one of hover, square, circle, figure8, sine",
+                    cfg.path
+                )
+            ));
+        }
+        if !(cfg.blind_land_after_s.is_finite() && cfg.blind_land_after_s >= 0.0) {
+            bail!(mission.invalid(
+                "mpc_planner.blind_land_after_s",
+                "must be a number of seconds >= 0 (0: never)"
+            ));
+        }
+        if cfg.horizon == 0
+            || cfg.horizon > MAX_HORIZON
+            || cfg.population == 0
+            || cfg.particles == 0
+        {
+            bail!(mission.invalid(
+                "mpc_planner",
+                format!("horizon in 1..={MAX_HORIZON}, population and particles ≥ 1")
+            ));
+        }
+        if let Err(e) = Kernel::select(Some(&cfg.kernel)) {
+            bail!(mission.invalid("mpc_planner.kernel", e.to_string()));
+        }
+        cfg.inference_kernel()?;
+        if let Err(e) = cfg.probe.check() {
+            bail!(mission.invalid("mpc_planner.probe", e));
+        }
+        let g = &cfg.pid;
+        let mut gains = g.kp.iter().chain(&g.ki).chain(&g.kd);
+        if !(gains.all(|x| x.is_finite() && *x >= 0.0) && g.limit > 0.0 && g.limit <= 1.0) {
+            bail!(mission.invalid(
+                "mpc_planner.pid",
+                "gains must be finite and >= 0, limit in (0, 1]"
+            ));
+        }
+        Ok(cfg)
+    }
+
+    /// The inference kernel: `LF_KERNEL` if set, else the `kernel` key.
+    pub fn inference_kernel(&self) -> anyhow::Result<Kernel> {
+        let setting = std::env::var(KERNEL_ENV).ok();
+        match Kernel::from_env() {
+            Ok(Some(k)) => Ok(k),
+            Ok(None) => Ok(Kernel::select(Some(&self.kernel))?),
+            Err(e) => bail!("{KERNEL_ENV}={}: {e}", setting.unwrap_or_default()),
+        }
+    }
+}
+
+pub(crate) fn path_named(name: &str, area: f32) -> Option<Path> {
+    Some(match name {
+        "hover" => hover([0.5, 0.5, area]),
+        "square" => square(14, area),
+        "circle" => circle(50, area),
+        "figure8" => figure8(80, area),
+        "sine" => sine(60, area),
+        _ => return None,
+    })
+}
