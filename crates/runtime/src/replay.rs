@@ -320,6 +320,109 @@ mod tests {
         }
     }
 
+    use shared_types::topics::{PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
+    use shared_types::{PayloadObservation, VelocityCommand, WireMessage};
+
+    use crate::node::{Ports, Realtime};
+    use crate::node_ports::{InputPort, Lockstep, OutputPort};
+
+    /// Echoes, per tick, the observation's frame and the commands it saw.
+    #[derive(Default)]
+    struct Echo {
+        seen: Vec<(u64, u64, Vec<u64>)>,
+    }
+
+    #[derive(Default)]
+    struct In {
+        obs: Option<PayloadObservation>,
+        commands: Vec<VelocityCommand>,
+    }
+
+    #[derive(Default)]
+    struct Out {
+        command: Option<VelocityCommand>,
+    }
+
+    impl Node for Echo {
+        type Inputs = In;
+        type Outputs = Out;
+        const NAME: &'static str = "echo";
+
+        fn ports(&self) -> Ports<In, Out> {
+            Ports {
+                inputs: vec![
+                    InputPort::latest(PAYLOAD_OBSERVATION, |i: &mut In| &mut i.obs)
+                        .lockstep(Lockstep::Trigger),
+                    InputPort::queue(VELOCITY_COMMAND, |i: &mut In| &mut i.commands)
+                        .lockstep(Lockstep::UpTo { lag: 1 }),
+                ],
+                outputs: vec![OutputPort::new(VELOCITY_COMMAND, |o: &mut Out| {
+                    &mut o.command
+                })],
+                realtime: Realtime::Period,
+            }
+        }
+
+        fn tick(&mut self, tick: &Tick, i: &In, o: &mut Out) -> Result<(), TickError> {
+            let frame = i.obs.map_or(u64::MAX, |o| o.frame_seq);
+            let steps = i.commands.iter().map(|c| c.header.step).collect();
+            self.seen.push((tick.k, frame, steps));
+            let mut c = VelocityCommand::default();
+            c.header.step = tick.k;
+            c.header.stamp_ns = tick.now_ns;
+            c.vx = frame as f32;
+            o.command = Some(c);
+            Ok(())
+        }
+    }
+
+    fn obs(step: u64, frame: u64) -> String {
+        let mut o = PayloadObservation {
+            frame_seq: frame,
+            ..Default::default()
+        };
+        o.header.step = step;
+        o.header.stamp_ns = step * 250;
+        o.to_json()
+    }
+
+    fn command(step: u64) -> String {
+        let mut c = VelocityCommand::default();
+        c.header.step = step;
+        c.to_json()
+    }
+
+    #[test]
+    fn replay_gives_each_tick_what_its_lockstep_rules_make_due_and_skips_stale_triggers() {
+        let mut tape = Tape::new();
+        for (step, frame) in [(0, 10), (1, 11), (1, 99), (3, 13)] {
+            tape.push(PAYLOAD_OBSERVATION.info.name, &obs(step, frame))
+                .unwrap();
+        }
+        for step in [0, 1, 2, 3] {
+            tape.push(VELOCITY_COMMAND.info.name, &command(step))
+                .unwrap();
+        }
+        let mut node = Echo::default();
+        let out = replay(&mut node, &tape, 250).unwrap();
+        // Tick 1 runs once, with the newer of its two observations (a `latest` input); tick
+        // 3 (after a skipped tick 2) sees commands 1 and 2, the ones up to the tick before
+        // it that it had not seen.
+        assert_eq!(
+            node.seen,
+            vec![(0, 10, vec![]), (1, 99, vec![0]), (3, 13, vec![1, 2])]
+        );
+        let commands = out.messages(VELOCITY_COMMAND.info.name);
+        let steps: Vec<(u64, u64)> = commands.iter().map(|m| (m.step, m.stamp_ns)).collect();
+        assert_eq!(steps, vec![(0, 0), (1, 250), (3, 750)]);
+        // Numbered as a publisher numbers them.
+        assert!(
+            commands[2].json.contains(r#""seq":2"#),
+            "{}",
+            commands[2].json
+        );
+    }
+
     #[test]
     fn a_tape_reads_each_messages_step_and_stamp_and_refuses_one_without_a_header() {
         let mut tape = Tape::new();
