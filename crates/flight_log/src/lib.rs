@@ -34,6 +34,20 @@ pub const LOSS_UNHEARD_PUBLISHERS: &str = "unheard_publishers";
 /// Key of [`LOSS_METADATA`]: the messages of those instances (part of the total).
 pub const LOSS_UNHEARD_MESSAGES: &str = "unheard_messages";
 
+/// Channel-name prefix of a what-if log's replayed topics (`replay --out`): the log holds
+/// the recorded flight and, on `whatif/latent_flight/velocity_command` and so on, what the
+/// estimator and planner of another mission answered to the same recorded inputs.
+pub const WHATIF_PREFIX: &str = "whatif/";
+/// The topics a what-if log holds twice: the estimator's and the planner's outputs.
+pub const WHATIF_TOPICS: [&str; 4] = [
+    shared_types::topics::LATENT_ESTIMATE.info.name,
+    shared_types::topics::VELOCITY_COMMAND.info.name,
+    shared_types::topics::WAYPOINTS.info.name,
+    shared_types::topics::PLAN_DIAGNOSTICS.info.name,
+];
+/// Name of a what-if log's metadata record: the log replayed, the mission replayed with.
+pub const WHATIF_METADATA: &str = "whatif";
+
 /// mcap schema name of a wire type: `latent_flight::PayloadObservation::v1` becomes
 /// `latent_flight.PayloadObservation` (dotted, as Foxglove expects; the version stays in the
 /// schema's title).

@@ -89,11 +89,21 @@ impl LogWriter {
 
     /// Adds the channel of `topic`, whose messages are `T`, with `T`'s JSON Schema.
     pub fn add_topic<T: WireMessage>(&mut self, topic: &TopicInfo) -> Result<ChannelId, LogError> {
+        self.add_topic_as::<T>(topic, topic.name)
+    }
+
+    /// Adds a channel named `channel` whose messages are `T` (a topic's messages under
+    /// another name: a what-if log's replayed topics).
+    pub fn add_topic_as<T: WireMessage>(
+        &mut self,
+        topic: &TopicInfo,
+        channel: &str,
+    ) -> Result<ChannelId, LogError> {
         let schema = T::json_schema();
         let mut meta = BTreeMap::new();
         meta.insert("type_name".to_owned(), T::TYPE_NAME.to_owned());
         meta.insert("rate_hz".to_owned(), topic.rate_hz.to_string());
-        self.add_channel(&schema_name(T::TYPE_NAME), &schema, topic.name, &meta)
+        self.add_channel(&schema_name(T::TYPE_NAME), &schema, channel, &meta)
     }
 
     /// Adds a `foxglove.Point2` channel named `topic`.
@@ -140,6 +150,20 @@ impl LogWriter {
         msg.write_json(&mut self.json);
         let header = msg.header();
         self.write_raw(channel, header.seq as u32, log_time_ns, header.stamp_ns)
+    }
+
+    /// Writes a message already rendered as `json` (copied from another log).
+    pub fn write_json(
+        &mut self,
+        channel: ChannelId,
+        json: &[u8],
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), LogError> {
+        self.json.clear();
+        self.json.push_str(&String::from_utf8_lossy(json));
+        self.write_raw(channel, sequence, log_time_ns, publish_time_ns)
     }
 
     /// Writes a `foxglove.Point2` message.

@@ -96,6 +96,30 @@ pub struct Flight {
     /// Ticks at which the task changed (a pickup, a dropoff: each a `TaskEvent` that
     /// flushes adaptation), in order.
     pub task_changes: Vec<u64>,
+    /// Each tick's command (vx, vy, vz).
+    pub commands: BTreeMap<u64, [f32; 3]>,
+    /// Whether the log is a what-if log (it holds `whatif/` channels, `replay --out`).
+    pub whatif: bool,
+}
+
+/// Which run of a what-if log to read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum View {
+    /// The recorded flight (every log has it).
+    Recorded,
+    /// The replay: the recorded inputs, the replayed estimates, commands, waypoints and
+    /// diagnostics (open loop: its commands were not flown).
+    WhatIf,
+}
+
+/// The topic a message of channel `channel` counts as in `view` (`None`: not part of it).
+fn seen_as(channel: &str, view: View) -> Option<&str> {
+    match (channel.strip_prefix(flight_log::WHATIF_PREFIX), view) {
+        (Some(topic), View::WhatIf) => Some(topic),
+        (Some(_), View::Recorded) => None,
+        (None, View::WhatIf) if flight_log::WHATIF_TOPICS.contains(&channel) => None,
+        (None, _) => Some(channel),
+    }
 }
 
 fn decode<T: WireMessage>(data: &[u8], path: &Path) -> anyhow::Result<T> {
@@ -113,8 +137,13 @@ fn tracked(o: &PayloadObservation) -> bool {
 }
 
 impl Flight {
-    /// Reads the flight from `path`.
+    /// Reads the flight from `path` (a what-if log's recorded flight).
     pub fn from_log(path: &Path) -> anyhow::Result<Self> {
+        Self::from_log_view(path, View::Recorded)
+    }
+
+    /// Reads `view` of the flight in `path`.
+    pub fn from_log_view(path: &Path, view: View) -> anyhow::Result<Self> {
         let mut obs: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
         let mut frames: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
         // Tick → camera frame the command of that tick was planned from.
@@ -128,8 +157,12 @@ impl Flight {
             if error.is_some() {
                 return;
             }
+            flight.whatif |= m.topic.starts_with(flight_log::WHATIF_PREFIX);
+            let Some(topic) = seen_as(m.topic, view) else {
+                return;
+            };
             let r = (|| -> anyhow::Result<()> {
-                match m.topic {
+                match topic {
                     t if t == PAYLOAD_OBSERVATION.info.name => {
                         let o: PayloadObservation = decode(m.data, path)?;
                         frames.insert(o.frame_seq, o);
@@ -138,6 +171,7 @@ impl Flight {
                     t if t == VELOCITY_COMMAND.info.name => {
                         let c: VelocityCommand = decode(m.data, path)?;
                         planned_from.insert(c.header.step, c.obs_frame_seq);
+                        flight.commands.insert(c.header.step, [c.vx, c.vy, c.vz]);
                     }
                     t if t == WAYPOINTS.info.name => {
                         let w: Waypoints = decode(m.data, path)?;

@@ -6,12 +6,16 @@
 //! - [`Recording`]: the log read back (a [`runtime::replay::Tape`] and the run metadata).
 //! - [`rerun`]: the two nodes over it, through [`runtime::replay::replay`].
 //! - [`Report`]: each replayed topic against the recording.
+//! - [`write_whatif`]: what-if mode (`--config OTHER --out NEW.mcap`): the recorded flight
+//!   and the replay with another mission in one log, for `analyze` to compare (open loop).
 #![warn(missing_docs)]
 
 mod recording;
 mod report;
 mod rerun;
+mod whatif;
 
 pub use recording::{Recording, RecordingError};
 pub use report::{Check, Report};
 pub use rerun::{rerun, Replayed};
+pub use whatif::write_whatif;

@@ -18,6 +18,11 @@ struct Cli {
     /// model): where the replay departs from the recording.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Write a what-if log here: the recorded flight and the replay's estimates, commands,
+    /// waypoints and diagnostics on `whatif/` channels, for `analyze` (open loop: the
+    /// replayed commands were not flown).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Print the report as one JSON object.
     #[arg(long)]
     json: bool,
@@ -46,6 +51,12 @@ fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
         &recording.tape,
         &replayed,
     );
+    if let Some(out) = &cli.out {
+        let whatif = replayed.whatif(&recording.tape);
+        replay::write_whatif(&recording.path, out, &mission, &whatif)
+            .with_context(|| format!("writing the what-if log {}", out.display()))?;
+        eprintln!("replay: what-if log {}", out.display());
+    }
     if cli.json {
         println!("{}", report.to_json());
     } else {

@@ -19,6 +19,25 @@ pub struct Replayed {
     pub planner: Option<Tape>,
 }
 
+impl Replayed {
+    /// What the replayed planner worked with and answered, by topic: the estimator's
+    /// estimates (the recorded ones if it was not replayed) and the planner's outputs.
+    pub fn whatif(&self, recorded: &Tape) -> Tape {
+        let mut t = Tape::new();
+        let estimates = self.estimator.as_ref().unwrap_or(recorded);
+        t.replace(
+            LATENT_ESTIMATE.info.name,
+            estimates.messages(LATENT_ESTIMATE.info.name).to_vec(),
+        );
+        if let Some(p) = &self.planner {
+            for topic in p.topics() {
+                t.replace(topic, p.messages(topic).to_vec());
+            }
+        }
+        t
+    }
+}
+
 /// Replays the estimator and the planner of `mission` (those in its `[launch] processes`)
 /// over `recorded`, seeded with the mission's seed, as lockstep runs them.
 pub fn rerun(recorded: &Tape, mission: &MissionFile) -> anyhow::Result<Replayed> {

@@ -170,7 +170,14 @@ fn a_lockstep_flight_replays_bit_for_bit_and_a_changed_plan_is_found_at_its_firs
         .unwrap()
         .replace("iterations = 3", "iterations = 2");
     std::fs::write(&changed, text).unwrap();
-    let (out, report) = replay(&[log.as_os_str(), "--config".as_ref(), changed.as_os_str()]);
+    let whatif = tmp.path().join("whatif.mcap");
+    let (out, report) = replay(&[
+        log.as_os_str(),
+        "--config".as_ref(),
+        changed.as_os_str(),
+        "--out".as_ref(),
+        whatif.as_os_str(),
+    ]);
     assert_eq!(
         out.status.code(),
         Some(1),
@@ -187,6 +194,38 @@ fn a_lockstep_flight_replays_bit_for_bit_and_a_changed_plan_is_found_at_its_firs
     let first = first_planned_tick(&log);
     assert_eq!(planner["first_difference"]["step"], first, "{report}");
     assert_eq!(report["first_differing_step"], first, "{report}");
+
+    // The what-if log: analyze gives the recorded flight's figures as for the log itself,
+    // and the replay's beside them.
+    let original = analyze(&log);
+    let both = analyze(&whatif);
+    let w = &both["whatif"];
+    assert_eq!(w["open_loop"], true, "{both}");
+    assert_eq!(w["commands_compared"], 64, "{w}");
+    let changed = w["commands_changed"].as_u64().unwrap();
+    assert!(changed > 0 && changed <= 64 - first, "{w}");
+    assert!(w["mean_command_change"].as_f64().unwrap() > 0.0, "{w}");
+    let mut recorded = both.clone();
+    recorded.as_object_mut().unwrap().remove("whatif");
+    let strip = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("log");
+        v
+    };
+    assert_eq!(strip(recorded), strip(original));
+}
+
+fn analyze(log: &Path) -> serde_json::Value {
+    let out = Command::new(bin_dir().join("analyze"))
+        .arg("--json")
+        .arg(log)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
