@@ -47,6 +47,11 @@ pub struct LinkConfig {
     /// Refuse to take off below this battery charge.
     #[serde(default = "d_min_battery")]
     pub min_battery_pct: f64,
+    /// Land in flight once the battery is below this charge (from the state stream or the
+    /// `battery?` query): a Tello whose battery runs out lands by itself, wherever it is and
+    /// without warning; this lands it first. At most `min_battery_pct`.
+    #[serde(default = "d_land_battery")]
+    pub land_battery_pct: f64,
     /// Period of the `battery?` query in flight.
     #[serde(default = "d_status_period")]
     pub status_period_s: f64,
@@ -88,6 +93,9 @@ fn d_land_after() -> f64 {
 }
 fn d_min_battery() -> f64 {
     20.0
+}
+fn d_land_battery() -> f64 {
+    10.0
 }
 fn d_status_period() -> f64 {
     2.0
@@ -142,6 +150,17 @@ impl LinkConfig {
                 .invalid(
                     "tello_link.min_battery_pct",
                     "must be a percentage in 0..=100",
+                )
+                .into());
+        }
+        if !(0.0..=cfg.min_battery_pct).contains(&cfg.land_battery_pct) {
+            return Err(mission
+                .invalid(
+                    "tello_link.land_battery_pct",
+                    format!(
+                        "must be a percentage in 0..=min_battery_pct ({}%)",
+                        cfg.min_battery_pct
+                    ),
                 )
                 .into());
         }

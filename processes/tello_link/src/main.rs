@@ -1,16 +1,9 @@
-//! `tello_link`: the Tello SDK client as a process. Handshake (with retries), battery check,
-//! take-off; then every `VelocityCommand` becomes `rc` (scaled by config, re-sent at a steady
-//! rate), state packets become `DroneTelemetry`, and the drone-side failsafes run here: hover
-//! (`rc 0 0 0 0`) once a command's deadline passes, land after a configured silence, land on
-//! shutdown. Prints its counters on exit.
+//! `tello_link`: the link process ([`tello_link::LinkMachine`] in its UDP shell).
 
 use std::process::ExitCode;
 
 use clap::Parser;
-
-mod config;
-mod run;
-mod telemetry;
+use tello_link::{LinkConfig, Start};
 
 #[derive(Debug, Parser)]
 #[command(about = "DJI Tello link for latent-flight")]
@@ -28,12 +21,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let ctx = cli.process.start("tello_link")?;
-        let cfg = config::LinkConfig::from_mission(&ctx.mission)?;
+        let cfg = LinkConfig::from_mission(&ctx.mission)?;
         let start = if cli.take_over {
-            run::Start::TakeOver
+            Start::TakeOver
         } else {
-            run::Start::Mission
+            Start::Mission
         };
-        run::run(&cfg, start, &ctx)
+        tello_link::run(&cfg, start, &ctx)
     })
 }
