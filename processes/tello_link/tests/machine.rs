@@ -174,7 +174,11 @@ fn command_silence_lands_the_drone_until_land_is_answered() {
     assert_eq!(s.m.flight(), FlightState::Flying, "2 s: still hovering");
     let a = s.at(1.1).tick(None);
     assert!(a.contains(&Action::Rc(HOVER)), "{a:?}");
-    assert_eq!(s.m.flight(), FlightState::Landing, "3.1 s without a command");
+    assert_eq!(
+        s.m.flight(),
+        FlightState::Landing,
+        "3.1 s without a command"
+    );
     assert_eq!(s.m.counters().landed, Some("command silence"));
     assert!(sends(&s.at(0.1).tick(None), Command::Land));
     s.at(0.5).event(Event::TimedOut {
