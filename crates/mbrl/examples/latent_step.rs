@@ -10,7 +10,7 @@ use std::time::Instant;
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::online_posterior::InferenceConfig;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::Transitions;
+use mbrl::model::transitions::Transitions;
 use mbrl::model::variational_posterior::VariationalPosterior;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -14,8 +14,8 @@ use std::time::Instant;
 
 use mbrl::inference::kernel::{Kernel, KERNEL_ENV};
 use mbrl::model::ensemble_mlp::Activation;
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::{HistoryLayout, HistoryWindow};
-use mbrl::model::latent::Gaussian;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::planning::cem::{CemConfig, CemOptimizer};
 use mbrl::planning::cost::TrackingCost;

@@ -6,8 +6,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use mbrl::inference::kernel::Kernel;
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::{HistoryLayout, HistoryWindow};
-use mbrl::model::latent::Gaussian;
 use mbrl::model::online_posterior::{InferenceConfig, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::task_window::TaskWindow;

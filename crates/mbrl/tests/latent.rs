@@ -8,7 +8,8 @@ use mbrl::model::grid_posterior::GridPosterior;
 use mbrl::model::latent::{LatentMode, LatentTraining};
 use mbrl::model::online_posterior::{InferenceConfig, InferenceMethod, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::{train, TrainConfig, Transitions};
+use mbrl::model::trainer::{train, TrainConfig};
+use mbrl::model::transitions::Transitions;
 use mbrl::model::variational_posterior::VariationalPosterior;
 
 use rand::{Rng, SeedableRng};
@@ -144,7 +145,7 @@ fn inference_stops_at_its_step_count_or_its_time_budget_and_resets_to_the_prior(
     assert!(n > 0 && n < u64::MAX);
     assert!(q.posterior().mean[0] != 0.0);
     q.reset();
-    assert_eq!(q.posterior(), &mbrl::model::latent::Gaussian::prior(1));
+    assert_eq!(q.posterior(), &mbrl::model::gaussian::Gaussian::prior(1));
 }
 
 /// The variational posterior after `steps` steps, mean and σ.

@@ -4,7 +4,8 @@
 
 use mbrl::model::ensemble_mlp::{Activation, Workspace};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::{train, TrainConfig, TrainError, Transitions};
+use mbrl::model::trainer::{train, TrainConfig, TrainError};
+use mbrl::model::transitions::Transitions;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};

@@ -3,8 +3,8 @@
 
 use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::{Activation, Workspace};
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::HistoryLayout;
-use mbrl::model::latent::Gaussian;
 use mbrl::model::model_file::{ModelFile, ModelFileError, ModelMeta, FORMAT_VERSION};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use rand::{Rng, SeedableRng};

@@ -145,7 +145,7 @@ fn the_same_seed_gives_the_same_costs_and_plan() {
         let mut cem = CemOptimizer::new(cfg);
         let mut scratch = RolloutScratch::new(&model, &history, 40, 4, 2, Kernel::detect());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let q = mbrl::model::latent::Gaussian::prior(1);
+        let q = mbrl::model::gaussian::Gaussian::prior(1);
         let mut obj = ModelObjective {
             model: &model,
             history: &history,
@@ -170,7 +170,7 @@ fn the_same_seed_gives_the_same_costs_and_plan() {
 fn sequential_rollout(
     model: &ProbabilisticEnsemble,
     history: &HistoryWindow,
-    q: &mbrl::model::latent::Gaussian,
+    q: &mbrl::model::gaussian::Gaussian,
     goals: &[[f32; 3]],
     cost: &TrackingCost,
     seqs: &[f32],
@@ -288,7 +288,7 @@ fn the_split_rollout_matches_the_sequential_one_on_every_kernel_and_thread_count
         .map(|t| [0.45 + 0.01 * t as f32, 0.4, 5e-4])
         .collect();
     let cost = TrackingCost::default();
-    let q = mbrl::model::latent::Gaussian {
+    let q = mbrl::model::gaussian::Gaussian {
         mean: vec![0.3],
         log_sigma: vec![-1.0],
     };

@@ -4,8 +4,8 @@
 
 use std::time::Duration;
 
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::{transitions, HistoryLayout, Tick};
-use mbrl::model::latent::Gaussian;
 use mbrl::model::online_posterior::{InferenceConfig, InferenceMethod, OnlinePosterior};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::task_window::TaskWindow;

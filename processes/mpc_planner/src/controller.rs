@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Context};
 use mbrl::inference::kernel::Kernel;
-use mbrl::model::latent::Gaussian;
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::model_file::ModelFile;
 use mbrl::planning::cem::CemConfig;
 use mbrl::planning::controllers::{Controller, ControllerKind, MpcController, PidController};

@@ -4,8 +4,8 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
+use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::normalise_obs;
-use mbrl::model::latent::Gaussian;
 use mbrl::planning::controllers::{Controller, ControllerKind};
 use mbrl::planning::paths::Point;
 use mbrl::planning::waypoints::WaypointFollower;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use mbrl::model::ensemble_mlp::Workspace;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::Transitions;
+use mbrl::model::transitions::Transitions;
 use plot::{Figure, Style, PALETTE};
 
 /// Pixel scale of each normalised observation dimension, and its name.

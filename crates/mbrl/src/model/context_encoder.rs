@@ -14,7 +14,7 @@
 //! network finds uninformative can give wᵢ ≈ 0.
 
 use crate::model::ensemble_mlp::{Activation, EnsembleMlp, EnsembleShape, Workspace};
-use crate::model::latent::Gaussian;
+use crate::model::gaussian::Gaussian;
 
 /// Bound on a factor's log precision ln wᵢ: e^±10 keeps P finite over any window and the
 /// gradient of a saturated factor at zero.

@@ -11,9 +11,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::model::context_encoder::ContextEncoder;
 use crate::model::ensemble_mlp::{EnsembleMlp, Workspace};
-use crate::model::latent::Gaussian;
+use crate::model::gaussian::Gaussian;
 use crate::model::normalizer::Normalizer;
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 use crate::optim::adam::Adam;
 
 /// The encoder's training state.

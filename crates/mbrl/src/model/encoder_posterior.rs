@@ -5,11 +5,11 @@
 
 use crate::model::context_encoder::ContextEncoder;
 use crate::model::ensemble_mlp::Workspace;
-use crate::model::latent::Gaussian;
+use crate::model::gaussian::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 #[cfg(doc)]
 use crate::model::task_window::TaskWindow;
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 
 /// The cached factors and the posterior they give.
 #[derive(Debug, Clone)]

@@ -11,10 +11,10 @@
 //! the reference the variational estimate is tested against and an option of the estimator.
 
 use crate::model::ensemble_mlp::Workspace;
+use crate::model::gaussian::Gaussian;
 use crate::model::gaussian_nll::value_nll;
-use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 
 /// Most latent dimensions a grid is built for.
 pub const MAX_GRID_DIMS: usize = 2;

@@ -7,7 +7,7 @@
 //! Observations are normalised as in the released code: (u/640, v/480, area/(640·480)).
 //! The target is the change of the normalised observation over one tick.
 
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 
 /// Observation dimensions (u, v, area).
 pub const OBS_DIM: usize = 3;

@@ -15,9 +15,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::context_encoder::ContextEncoder;
 use crate::model::ensemble_mlp::{Activation, EnsembleMlp, EnsembleShape};
+use crate::model::gaussian::Gaussian;
 use crate::model::gaussian_nll::LogVarBounds;
 use crate::model::history::HistoryLayout;
-use crate::model::latent::Gaussian;
 use crate::model::normalizer::Normalizer;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 

@@ -8,12 +8,12 @@ use std::time::{Duration, Instant};
 use rand_chacha::ChaCha8Rng;
 
 use crate::model::encoder_posterior::EncoderPosterior;
+use crate::model::gaussian::Gaussian;
 use crate::model::grid_posterior::{GridPosterior, MAX_GRID_DIMS};
-use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 #[cfg(doc)]
 use crate::model::task_window::TaskWindow;
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 use crate::model::variational_posterior::VariationalPosterior;
 
 /// Most grid points: a new row costs one forward pass of points × members rows (121 × 5 for

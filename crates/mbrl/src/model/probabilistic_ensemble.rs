@@ -23,7 +23,7 @@ pub struct ProbabilisticEnsemble {
     /// Latent dimensions: the last inputs of the network are z (0: no latent).
     pub latent_dims: usize,
     /// The training tasks' posteriors, after meta-training (empty without latent).
-    pub latents: Vec<crate::model::latent::Gaussian>,
+    pub latents: Vec<crate::model::gaussian::Gaussian>,
     /// A context encoder trained with the network, which gives z from the current task's
     /// transitions (`context_encoder`); `None`: z is inferred (or there is none).
     pub encoder: Option<crate::model::context_encoder::ContextEncoder>,

@@ -3,7 +3,7 @@
 //! [`RowBuilder`] as the training rows.
 
 use crate::model::history::{HistoryLayout, RowBuilder, ACTION_DIM, OBS_DIM};
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 
 /// The current task's rows, oldest first, each with a running id (ids continue across
 /// [`TaskWindow::clear`], so a cache keyed by id, such as the grid posterior's, can follow).

@@ -14,11 +14,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::model::ensemble_mlp::Workspace;
+use crate::model::gaussian::Gaussian;
 use crate::model::gaussian_nll::value_nll;
-use crate::model::latent::Gaussian;
 use crate::model::online_posterior::InferenceConfig;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use crate::model::trainer::Transitions;
+use crate::model::transitions::Transitions;
 use crate::optim::adam::Adam;
 
 /// The posterior and the buffers of its steps.

@@ -8,8 +8,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::inference::kernel::Kernel;
+use crate::model::gaussian::Gaussian;
 use crate::model::history::{HistoryWindow, ACTION_DIM};
-use crate::model::latent::Gaussian;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use crate::planning::cem::{CemConfig, CemOptimizer};
 use crate::planning::cost::TrackingCost;

@@ -2,7 +2,7 @@
 //! Σ_t mean_dims |ô_t − g_t| / σ_obs, plus optional terms: action magnitude and smoothness,
 //! a keep-out region in the image (an obstacle) and an out-of-frame penalty.
 
-use crate::planning::paths::Point;
+use crate::planning::point::Point;
 
 /// A rectangle of the image the payload must stay out of (normalised u, v).
 #[derive(Debug, Clone, Copy, PartialEq)]

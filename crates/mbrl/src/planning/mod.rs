@@ -7,6 +7,7 @@ pub mod cost;
 pub mod model_objective;
 pub mod objective;
 pub mod paths;
+pub mod point;
 pub mod probe;
 pub mod random_shooting;
 mod rollout;

@@ -2,8 +2,7 @@
 //! the method's experiments (DESIGN.md §1): hover, square, circle, figure-8, sine, a detour
 //! around an obstacle, a moving target, and the pickup → carry → dropoff schedule.
 
-/// A normalised observation or target: (u, v, area).
-pub type Point = [f32; 3];
+pub use crate::planning::point::Point;
 
 /// A blob area typical of the rig (≈ 160 px² of 640×480), the default target area.
 pub const DEFAULT_AREA: f32 = 160.0 / (640.0 * 480.0);
