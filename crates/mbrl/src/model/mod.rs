@@ -15,6 +15,7 @@ pub mod normalizer;
 pub mod online_posterior;
 pub mod probabilistic_ensemble;
 pub mod task_window;
+mod train_step;
 pub mod trainer;
 pub mod transitions;
 pub mod variational_posterior;

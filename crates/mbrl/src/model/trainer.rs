@@ -5,17 +5,16 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use rand_distr::{Distribution, StandardNormal};
-
+use crate::model::context_encoder::ContextEncoder;
 use crate::model::context_training::ContextTrainer;
 use crate::model::ensemble_mlp::{EnsembleMlp, Workspace};
 use crate::model::gaussian::Gaussian;
-use crate::model::gaussian_nll::{gaussian_nll, LogVarBounds};
+use crate::model::gaussian_nll::LogVarBounds;
 use crate::model::latent::LatentTraining;
 use crate::model::normalizer::Normalizer;
 use crate::model::probabilistic_ensemble::ProbabilisticEnsemble;
+use crate::model::train_step::{task_of, Dims, Norms, TrainStep};
 use crate::model::transitions::Transitions;
-use crate::optim::adam::Adam;
 
 /// Training settings (mbrl-lib's PETS defaults where they apply).
 #[derive(Debug, Clone, PartialEq)]
@@ -156,6 +155,52 @@ struct Holdout {
     targets: Vec<f32>, // members × rows × d
 }
 
+impl Holdout {
+    /// The rows `hold_idx` of `data`, normalised, once per member.
+    fn new(data: &Transitions, hold_idx: &[usize], norms: &Norms, dims: Dims) -> Self {
+        let Dims { din, d, m, f, .. } = dims;
+        let n_hold = hold_idx.len();
+        let mut h = Self {
+            rows: n_hold,
+            inputs: vec![0.0; m * n_hold * din],
+            targets: vec![0.0; m * n_hold * d],
+        };
+        for member in 0..m {
+            for (r, &i) in hold_idx.iter().enumerate() {
+                let k = member * n_hold + r;
+                norms.features.apply(
+                    &data.inputs[i * f..(i + 1) * f],
+                    &mut h.inputs[k * din..k * din + f],
+                );
+                norms.targets.apply(
+                    &data.targets[i * d..(i + 1) * d],
+                    &mut h.targets[k * d..(k + 1) * d],
+                );
+            }
+        }
+        h
+    }
+
+    /// Each hold-out row's z: its task's posterior mean.
+    fn set_z(
+        &mut self,
+        data: &Transitions,
+        hold_idx: &[usize],
+        posteriors: &[Gaussian],
+        dims: Dims,
+    ) {
+        let Dims { din, m, f, .. } = dims;
+        for member in 0..m {
+            for (r, &i) in hold_idx.iter().enumerate() {
+                let k = member * self.rows + r;
+                if let Some(q) = posteriors.get(task_of(data, i)) {
+                    self.inputs[k * din + f..(k + 1) * din].copy_from_slice(&q.mean);
+                }
+            }
+        }
+    }
+}
+
 /// Evaluates the hold-out set: (NLL per member, squared error per member and dimension).
 fn evaluate(
     model: &ProbabilisticEnsemble,
@@ -230,6 +275,46 @@ pub fn train(
     cfg: &TrainConfig,
     mut on_epoch: impl FnMut(&EpochReport),
 ) -> Result<TrainReport, TrainError> {
+    let dims = check(model, data, cfg)?;
+    let mut t = Trainer::new(model, data, cfg, dims)?;
+    let (_, se0) = t.evaluate(model);
+    let mut best = Best::of(model, &t.posteriors, t.score(&se0), 0);
+    let mut since_best = 0;
+    let mut epochs = 0;
+    for epoch in 1..=cfg.max_epochs {
+        epochs = epoch;
+        let (train_loss, nll, current) = t.epoch(model, epoch)?;
+        let improved = current < best.score * (1.0 - 1e-4);
+        if improved {
+            best = Best::of(model, &t.posteriors, current, epoch);
+            since_best = 0;
+        } else {
+            since_best += 1;
+        }
+        let report = EpochReport {
+            epoch,
+            train_loss,
+            holdout_nll: nll,
+            holdout_mse: current as f32,
+            improved,
+        };
+        if !report.holdout_nll.is_finite() {
+            return Err(TrainError::Diverged { epoch });
+        }
+        on_epoch(&report);
+        if since_best >= cfg.patience {
+            break;
+        }
+    }
+    Ok(t.finish(model, best, epochs))
+}
+
+/// Checks the data and the settings against the model; the widths.
+fn check(
+    model: &ProbabilisticEnsemble,
+    data: &Transitions,
+    cfg: &TrainConfig,
+) -> Result<Dims, TrainError> {
     let (din, d, m) = (model.input_dim(), model.output_dim(), model.members());
     let dz = cfg.latent.as_ref().map_or(0, |l| l.dims);
     let f = din.saturating_sub(dz);
@@ -277,338 +362,293 @@ pub fn train(
             )));
         }
     }
-    let n = data.rows();
-    let mut posteriors: Vec<Gaussian> = Vec::new();
-    if let Some(latent) = &cfg.latent {
-        if data.tasks.len() != n {
-            return Err(TrainError::Tasks(format!(
-                "{} task indices for {n} rows",
-                data.tasks.len()
-            )));
-        }
-        let tasks = latent.tasks();
-        if let Some(t) = data.tasks.iter().find(|&&t| t as usize >= tasks) {
-            return Err(TrainError::Tasks(format!(
-                "task {t}, but only {tasks} are configured"
-            )));
-        }
-        posteriors = latent.initial_posteriors();
-        model.latent_dims = dz;
-    }
-    let b = cfg.batch_size.max(1);
-    let n_hold = ((n as f32 * cfg.holdout_fraction).round() as usize).max(1);
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let (order, n_hold) = holdout_order(data, n_hold, &mut rng);
-    let n_hold = n_hold.max(1).min(n.saturating_sub(1));
-    if n < b + n_hold {
-        return Err(TrainError::TooFewRows {
-            rows: n,
-            needed: b + n_hold,
-            batch: b,
-        });
-    }
-    let (hold_idx, train_idx) = order.split_at(n_hold);
-    let task_of = |i: usize| data.tasks.get(i).map_or(0, |&t| t as usize);
+    Ok(Dims { din, d, m, dz, f })
+}
 
-    // z-score the features; z itself enters as it is.
-    let mut train_inputs = Vec::with_capacity(train_idx.len() * f);
-    for &i in train_idx {
-        train_inputs.extend_from_slice(&data.inputs[i * f..(i + 1) * f]);
-    }
-    let feature_norm = Normalizer::fit(&train_inputs, f);
-    model.input_norm = Normalizer::identity(din);
-    model.input_norm.mean[..f].copy_from_slice(&feature_norm.mean);
-    model.input_norm.std[..f].copy_from_slice(&feature_norm.std);
-    let mut train_targets = Vec::with_capacity(train_idx.len() * d);
-    for &i in train_idx {
-        train_targets.extend_from_slice(&data.targets[i * d..(i + 1) * d]);
-    }
-    let target_norm = Normalizer::fit(&train_targets, d);
-    model.target_norm = target_norm.clone();
-
-    let mut holdout = Holdout {
-        rows: n_hold,
-        inputs: vec![0.0; m * n_hold * din],
-        targets: vec![0.0; m * n_hold * d],
+/// The tasks' initial posteriors (none without latent training); sets the model's latent
+/// width.
+fn task_posteriors(
+    model: &mut ProbabilisticEnsemble,
+    data: &Transitions,
+    cfg: &TrainConfig,
+    dz: usize,
+) -> Result<Vec<Gaussian>, TrainError> {
+    let Some(latent) = &cfg.latent else {
+        return Ok(Vec::new());
     };
-    for member in 0..m {
-        for (r, &i) in hold_idx.iter().enumerate() {
-            let k = member * n_hold + r;
-            feature_norm.apply(
-                &data.inputs[i * f..(i + 1) * f],
-                &mut holdout.inputs[k * din..k * din + f],
-            );
-            target_norm.apply(
-                &data.targets[i * d..(i + 1) * d],
-                &mut holdout.targets[k * d..(k + 1) * d],
-            );
+    let n = data.rows();
+    if data.tasks.len() != n {
+        return Err(TrainError::Tasks(format!(
+            "{} task indices for {n} rows",
+            data.tasks.len()
+        )));
+    }
+    let tasks = latent.tasks();
+    if let Some(t) = data.tasks.iter().find(|&&t| t as usize >= tasks) {
+        return Err(TrainError::Tasks(format!(
+            "task {t}, but only {tasks} are configured"
+        )));
+    }
+    model.latent_dims = dz;
+    Ok(latent.initial_posteriors())
+}
+
+/// The weights (and posteriors, and encoder) of the best hold-out epoch so far.
+struct Best {
+    net: EnsembleMlp,
+    bounds: LogVarBounds,
+    posteriors: Vec<Gaussian>,
+    score: f64,
+    epoch: usize,
+    encoder: Option<ContextEncoder>,
+}
+
+impl Best {
+    fn of(
+        model: &ProbabilisticEnsemble,
+        posteriors: &[Gaussian],
+        score: f64,
+        epoch: usize,
+    ) -> Self {
+        Self {
+            net: model.net.clone(),
+            bounds: model.bounds.clone(),
+            posteriors: posteriors.to_vec(),
+            score,
+            epoch,
+            encoder: model.encoder.clone(),
         }
     }
-    let set_holdout_z = |holdout: &mut Holdout, posteriors: &[Gaussian]| {
-        for member in 0..m {
-            for (r, &i) in hold_idx.iter().enumerate() {
-                let k = member * n_hold + r;
-                if let Some(q) = posteriors.get(task_of(i)) {
-                    holdout.inputs[k * din + f..(k + 1) * din].copy_from_slice(&q.mean);
-                }
+}
+
+/// One training run's state: the split, the normalisers, the hold-out set, each member's
+/// bootstrap, the step's buffers, the posteriors and the random stream.
+struct Trainer<'a> {
+    data: &'a Transitions,
+    cfg: &'a TrainConfig,
+    dims: Dims,
+    rng: ChaCha8Rng,
+    hold_idx: Vec<usize>,
+    train_idx: Vec<usize>,
+    norms: Norms,
+    holdout: Holdout,
+    ws_eval: Workspace,
+    bootstrap: Vec<Vec<usize>>,
+    step: TrainStep,
+    context: Option<ContextTrainer>,
+    posteriors: Vec<Gaussian>,
+}
+
+impl<'a> Trainer<'a> {
+    /// Draws the split and the bootstraps, fits the normalisers (into `model` too).
+    fn new(
+        model: &mut ProbabilisticEnsemble,
+        data: &'a Transitions,
+        cfg: &'a TrainConfig,
+        dims: Dims,
+    ) -> Result<Self, TrainError> {
+        let posteriors = task_posteriors(model, data, cfg, dims.dz)?;
+        let n = data.rows();
+        let b = cfg.batch_size.max(1);
+        let n_hold = ((n as f32 * cfg.holdout_fraction).round() as usize).max(1);
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let (order, n_hold) = holdout_order(data, n_hold, &mut rng);
+        let n_hold = n_hold.max(1).min(n.saturating_sub(1));
+        if n < b + n_hold {
+            return Err(TrainError::TooFewRows {
+                rows: n,
+                needed: b + n_hold,
+                batch: b,
+            });
+        }
+        let (hold_idx, train_idx) = order.split_at(n_hold);
+        let norms = fit_norms(model, data, train_idx, dims);
+        let holdout = Holdout::new(data, hold_idx, &norms, dims);
+        // Each member trains on its own bootstrap resample of the training rows.
+        let bootstrap: Vec<Vec<usize>> = (0..dims.m)
+            .map(|_| {
+                (0..train_idx.len())
+                    .map(|_| train_idx[rng.random_range(0..train_idx.len())])
+                    .collect()
+            })
+            .collect();
+        let mut task_rows = vec![0usize; posteriors.len()];
+        for &i in train_idx {
+            if let Some(n) = task_rows.get_mut(task_of(data, i)) {
+                *n += 1;
             }
         }
-    };
-    set_holdout_z(&mut holdout, &posteriors);
-
-    // Each member trains on its own bootstrap resample of the training rows.
-    let mut bootstrap: Vec<Vec<usize>> = (0..m)
-        .map(|_| {
-            (0..train_idx.len())
-                .map(|_| train_idx[rng.random_range(0..train_idx.len())])
-                .collect()
-        })
-        .collect();
-
-    let shape = model.net.shape().clone();
-    let mut ws = Workspace::new(&shape, b);
-    let mut ws_eval = Workspace::new(&shape, n_hold);
-    let mut batch_in = vec![0.0f32; m * b * din];
-    let mut batch_y = vec![0.0f32; m * b * d];
-    let mut batch_task = vec![0usize; m * b];
-    let mut batch_eps = vec![0.0f32; m * b * dz];
-    let mut d_out = vec![0.0f32; m * b * 2 * d];
-    let mut d_in = vec![0.0f32; m * b * din];
-    let mut grads = EnsembleMlp::zeros(shape.clone());
-    let mut d_bounds = LogVarBounds::zeros(d);
-    let mut d_post: Vec<Gaussian> = posteriors
-        .iter()
-        .map(|q| Gaussian::prior(q.dims()))
-        .collect();
-    let mut sizes: Vec<usize> = Vec::new();
-    let mut decay: Vec<f32> = Vec::new();
-    for l in &model.net.layers {
-        sizes.extend([l.weights.len(), l.bias.len()]);
-        decay.extend([cfg.weight_decay, 0.0]);
-    }
-    sizes.extend([d, d]);
-    decay.extend([0.0, 0.0]);
-    let mut adam = Adam::new(cfg.lr, &sizes);
-    let mut adam_z = Adam::new(cfg.lr, &vec![dz; 2 * posteriors.len()]);
-    let norms = (&feature_norm, &target_norm);
-    let mut context = model.encoder.as_ref().map(|enc| {
-        let tasks = posteriors.len();
-        ContextTrainer::new(enc, tasks, cfg.context_rows, train_idx, task_of, cfg.lr)
-    });
-    if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
-        c.evaluate(enc, data, norms, &mut posteriors);
-        set_holdout_z(&mut holdout, &posteriors);
-    }
-    let mut share = vec![0.0f32; posteriors.len()];
-    let mut task_rows = vec![0usize; posteriors.len()];
-    for &i in train_idx {
-        if let Some(n) = task_rows.get_mut(task_of(i)) {
-            *n += 1;
+        let step = TrainStep::new(model, cfg, dims, &posteriors, task_rows);
+        let context = model.encoder.as_ref().map(|enc| {
+            let tasks = posteriors.len();
+            ContextTrainer::new(
+                enc,
+                tasks,
+                cfg.context_rows,
+                train_idx,
+                |i| task_of(data, i),
+                cfg.lr,
+            )
+        });
+        let mut t = Self {
+            data,
+            cfg,
+            dims,
+            rng,
+            ws_eval: Workspace::new(model.net.shape(), n_hold),
+            hold_idx: hold_idx.to_vec(),
+            train_idx: train_idx.to_vec(),
+            norms,
+            holdout,
+            bootstrap,
+            step,
+            context,
+            posteriors,
+        };
+        if let (Some(c), Some(enc)) = (&mut t.context, &model.encoder) {
+            c.evaluate(enc, data, t.norms.pair(), &mut t.posteriors);
         }
+        t.holdout.set_z(data, &t.hold_idx, &t.posteriors, dims);
+        Ok(t)
     }
 
-    let (_, se0) = evaluate(model, &holdout, &mut ws_eval);
-    let score =
-        |se: &[Vec<f64>]| se.iter().map(|s| s.iter().sum::<f64>()).sum::<f64>() / (m * d) as f64;
-    let mut best = (
-        model.net.clone(),
-        model.bounds.clone(),
-        posteriors.clone(),
-        score(&se0),
-        0usize,
-        model.encoder.clone(),
-    );
-    let mut since_best = 0;
-    let mut epochs = 0;
-    for epoch in 1..=cfg.max_epochs {
-        epochs = epoch;
-        for list in &mut bootstrap {
-            list.shuffle(&mut rng);
+    /// The hold-out score: the mean squared error over members and dimensions.
+    fn score(&self, se: &[Vec<f64>]) -> f64 {
+        se.iter().map(|s| s.iter().sum::<f64>()).sum::<f64>() / (self.dims.m * self.dims.d) as f64
+    }
+
+    fn evaluate(&mut self, model: &ProbabilisticEnsemble) -> (Vec<f32>, Vec<Vec<f64>>) {
+        evaluate(model, &self.holdout, &mut self.ws_eval)
+    }
+
+    /// One epoch over every member's bootstrap; (mean training loss, hold-out NLL mean over
+    /// members, hold-out score).
+    fn epoch(
+        &mut self,
+        model: &mut ProbabilisticEnsemble,
+        epoch: usize,
+    ) -> Result<(f32, f32, f64), TrainError> {
+        for list in &mut self.bootstrap {
+            list.shuffle(&mut self.rng);
         }
-        let steps = train_idx.len() / b;
+        let steps = self.train_idx.len() / self.cfg.batch_size.max(1);
         let mut loss_sum = 0.0f64;
         for s in 0..steps {
-            if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
-                c.draw(enc, data, norms, &mut rng, &mut posteriors);
+            if let (Some(c), Some(enc)) = (&mut self.context, &model.encoder) {
+                c.draw(
+                    enc,
+                    self.data,
+                    self.norms.pair(),
+                    &mut self.rng,
+                    &mut self.posteriors,
+                );
             }
-            for (member, rows) in bootstrap.iter().enumerate() {
-                for (r, &i) in rows[s * b..(s + 1) * b].iter().enumerate() {
-                    let k = member * b + r;
-                    let row = &mut batch_in[k * din..(k + 1) * din];
-                    feature_norm.apply(&data.inputs[i * f..(i + 1) * f], &mut row[..f]);
-                    if cfg.history_dropout > 0.0 && rng.random::<f32>() < cfg.history_dropout {
-                        row[cfg.history_columns.clone()].fill(0.0);
-                    }
-                    let t = task_of(i);
-                    batch_task[k] = t;
-                    if let Some(q) = posteriors.get(t) {
-                        for j in 0..dz {
-                            let e: f32 = StandardNormal.sample(&mut rng);
-                            batch_eps[k * dz + j] = e;
-                            row[f + j] = q.mean[j] + e * q.sigma(j);
-                        }
-                    }
-                    target_norm.apply(
-                        &data.targets[i * d..(i + 1) * d],
-                        &mut batch_y[k * d..(k + 1) * d],
-                    );
-                }
-            }
-            model.net.forward(&batch_in, &mut ws);
-            d_bounds.max.fill(0.0);
-            d_bounds.min.fill(0.0);
-            let mut loss = gaussian_nll(
-                ws.output(),
-                &batch_y,
-                m,
-                &model.bounds,
-                &mut d_out,
-                &mut d_bounds,
+            let (data, cfg) = (self.data, self.cfg);
+            self.step.fill(
+                &self.bootstrap,
+                s,
+                data,
+                &self.norms,
+                cfg,
+                &self.posteriors,
+                &mut self.rng,
             );
-            grads.fill_zero();
-            let want_z = !posteriors.is_empty();
-            model.net.backward(
-                &mut ws,
-                &d_out,
-                Some(&mut grads),
-                want_z.then_some(&mut d_in[..]),
-            );
+            let want_z = !self.posteriors.is_empty();
+            let mut loss = self.step.network_gradients(model, want_z);
             if let Some(latent) = &cfg.latent {
-                for g in &mut d_post {
-                    g.mean.fill(0.0);
-                    g.log_sigma.fill(0.0);
-                }
-                share.fill(0.0);
-                for k in 0..m * b {
-                    let (t, q, g) = (
-                        batch_task[k],
-                        &posteriors[batch_task[k]],
-                        &mut d_post[batch_task[k]],
-                    );
-                    share[t] += 1.0 / b as f32;
-                    for j in 0..dz {
-                        let dzj = d_in[k * din + f + j];
-                        g.mean[j] += dzj;
-                        g.log_sigma[j] += dzj * batch_eps[k * dz + j] * q.sigma(j);
-                    }
-                }
-                // The ELBO Σ_k [Σ_{rows of k} NLL + β KL_k], per row: each row of task k
-                // carries β KL_k / N_k. In the units of the loss (Σ members' mean over rows
-                // and dimensions of 2 NLL per dimension) that is 2 β KL_k / (d N_k) per row,
-                // times task k's share of the batch.
-                for (t, q) in posteriors.iter().enumerate() {
-                    if share[t] > 0.0 {
-                        let w = 2.0 * latent.beta * share[t] / (d as f32 * task_rows[t] as f32);
-                        let g = &mut d_post[t];
-                        loss += w * q.kl_to_prior(&mut g.mean, &mut g.log_sigma, w);
-                    }
-                }
-                if !latent.learns_means() {
-                    for g in &mut d_post {
-                        g.mean.fill(0.0);
-                    }
-                }
-                if let (Some(c), Some(enc)) = (&mut context, &mut model.encoder) {
-                    c.step(enc, &posteriors, &d_post);
-                } else {
-                    let mut params: Vec<&mut [f32]> = Vec::new();
-                    for q in &mut posteriors {
-                        params.push(&mut q.mean);
-                        params.push(&mut q.log_sigma);
-                    }
-                    let mut g: Vec<&[f32]> = Vec::new();
-                    for gq in &d_post {
-                        g.push(&gq.mean);
-                        g.push(&gq.log_sigma);
-                    }
-                    adam_z.step(&mut params, &g, &[]);
-                }
+                let context = match (&mut self.context, &mut model.encoder) {
+                    (Some(c), Some(enc)) => Some((c, enc)),
+                    _ => None,
+                };
+                self.step
+                    .update_posteriors(latent, &mut self.posteriors, context, &mut loss);
             }
             if !loss.is_finite() {
                 return Err(TrainError::Diverged { epoch });
             }
             loss_sum += f64::from(loss);
-            let mut params: Vec<&mut [f32]> = Vec::with_capacity(sizes.len());
-            for l in &mut model.net.layers {
-                params.push(&mut l.weights);
-                params.push(&mut l.bias);
-            }
-            params.push(&mut model.bounds.max);
-            params.push(&mut model.bounds.min);
-            let mut g: Vec<&[f32]> = Vec::with_capacity(sizes.len());
-            for l in &grads.layers {
-                g.push(&l.weights);
-                g.push(&l.bias);
-            }
-            g.push(&d_bounds.max);
-            g.push(&d_bounds.min);
-            adam.step(&mut params, &g, &decay);
+            self.step.update_network(model);
         }
-        if let (Some(c), Some(enc)) = (&mut context, &model.encoder) {
-            c.evaluate(enc, data, norms, &mut posteriors);
+        if let (Some(c), Some(enc)) = (&mut self.context, &model.encoder) {
+            c.evaluate(enc, self.data, self.norms.pair(), &mut self.posteriors);
         }
-        set_holdout_z(&mut holdout, &posteriors);
-        let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
-        let current = score(&se);
-        let improved = current < best.3 * (1.0 - 1e-4);
-        if improved {
-            best = (
-                model.net.clone(),
-                model.bounds.clone(),
-                posteriors.clone(),
-                current,
-                epoch,
-                model.encoder.clone(),
-            );
-            since_best = 0;
-        } else {
-            since_best += 1;
-        }
-        let report = EpochReport {
-            epoch,
-            train_loss: (loss_sum / steps.max(1) as f64) as f32,
-            holdout_nll: nll.iter().sum::<f32>() / m as f32,
-            holdout_mse: current as f32,
-            improved,
-        };
-        if !report.holdout_nll.is_finite() {
-            return Err(TrainError::Diverged { epoch });
-        }
-        on_epoch(&report);
-        if since_best >= cfg.patience {
-            break;
+        self.holdout
+            .set_z(self.data, &self.hold_idx, &self.posteriors, self.dims);
+        let (nll, se) = self.evaluate(model);
+        let train_loss = (loss_sum / steps.max(1) as f64) as f32;
+        Ok((
+            train_loss,
+            nll.iter().sum::<f32>() / self.dims.m as f32,
+            self.score(&se),
+        ))
+    }
+
+    /// Restores the best epoch's weights, ranks the elites; the report.
+    fn finish(
+        mut self,
+        model: &mut ProbabilisticEnsemble,
+        best: Best,
+        epochs: usize,
+    ) -> TrainReport {
+        let Dims { m, d, .. } = self.dims;
+        model.net = best.net;
+        model.bounds = best.bounds;
+        model.latents = best.posteriors;
+        model.encoder = best.encoder;
+        self.holdout
+            .set_z(self.data, &self.hold_idx, &model.latents, self.dims);
+        let (nll, se) = self.evaluate(model);
+        let mut ranked: Vec<usize> = (0..m).collect();
+        ranked.sort_by(|&a, &b| {
+            se[a]
+                .iter()
+                .sum::<f64>()
+                .total_cmp(&se[b].iter().sum::<f64>())
+        });
+        ranked.truncate(self.cfg.elites.clamp(1, m));
+        // Reported in the targets' own units.
+        let per_dim = (0..d)
+            .map(|j| {
+                let mse = ranked.iter().map(|&e| se[e][j]).sum::<f64>() / ranked.len() as f64;
+                (mse * f64::from(self.norms.targets.std[j]).powi(2)) as f32
+            })
+            .collect();
+        model.elites = ranked.clone();
+        TrainReport {
+            epochs,
+            best_epoch: best.epoch,
+            holdout_nll: ranked.iter().map(|&e| nll[e]).sum::<f32>() / ranked.len() as f32,
+            holdout_mse_per_dim: per_dim,
+            elites: ranked,
+            split: (self.train_idx.len(), self.hold_idx.len()),
         }
     }
-    model.net = best.0;
-    model.bounds = best.1;
-    model.latents = best.2;
-    model.encoder = best.5;
-    set_holdout_z(&mut holdout, &model.latents);
-    let (nll, se) = evaluate(model, &holdout, &mut ws_eval);
-    let mut ranked: Vec<usize> = (0..m).collect();
-    ranked.sort_by(|&a, &b| {
-        se[a]
-            .iter()
-            .sum::<f64>()
-            .total_cmp(&se[b].iter().sum::<f64>())
-    });
-    ranked.truncate(cfg.elites.clamp(1, m));
-    // Reported in the targets' own units.
-    let per_dim = (0..d)
-        .map(|j| {
-            let mse = ranked.iter().map(|&e| se[e][j]).sum::<f64>() / ranked.len() as f64;
-            (mse * f64::from(target_norm.std[j]).powi(2)) as f32
-        })
-        .collect();
-    model.elites = ranked.clone();
-    Ok(TrainReport {
-        epochs,
-        best_epoch: best.4,
-        holdout_nll: ranked.iter().map(|&e| nll[e]).sum::<f32>() / ranked.len() as f32,
-        holdout_mse_per_dim: per_dim,
-        elites: ranked,
-        split: (train_idx.len(), n_hold),
-    })
+}
+
+/// Fits the normalisers to the training rows and sets the model's: the features are
+/// z-scored, z enters as it is.
+fn fit_norms(
+    model: &mut ProbabilisticEnsemble,
+    data: &Transitions,
+    train_idx: &[usize],
+    dims: Dims,
+) -> Norms {
+    let Dims { din, d, f, .. } = dims;
+    let mut train_inputs = Vec::with_capacity(train_idx.len() * f);
+    for &i in train_idx {
+        train_inputs.extend_from_slice(&data.inputs[i * f..(i + 1) * f]);
+    }
+    let features = Normalizer::fit(&train_inputs, f);
+    model.input_norm = Normalizer::identity(din);
+    model.input_norm.mean[..f].copy_from_slice(&features.mean);
+    model.input_norm.std[..f].copy_from_slice(&features.std);
+    let mut train_targets = Vec::with_capacity(train_idx.len() * d);
+    for &i in train_idx {
+        train_targets.extend_from_slice(&data.targets[i * d..(i + 1) * d]);
+    }
+    let targets = Normalizer::fit(&train_targets, d);
+    model.target_norm = targets.clone();
+    Norms { features, targets }
 }
 
 #[cfg(test)]
