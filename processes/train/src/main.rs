@@ -14,7 +14,7 @@ use mbrl::model::history::{transitions, HistoryLayout};
 use mbrl::model::latent::{LatentMode, LatentTraining};
 use mbrl::model::model_file::{ModelFile, ModelMeta, FORMAT_VERSION};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
-use mbrl::model::trainer::{train, TrainConfig};
+use mbrl::model::trainer::{train, TrainConfig, TrainReport};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -125,10 +125,55 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .flat_map(|(task, s)| s.episodes.iter().map(move |e| (e.clone(), task as u32)))
         .collect();
     let data = transitions(layout, &episodes);
-    let latent = match cli.latent {
+    let latent = latent_training(&cli, &sets)?;
+    let dz = latent.as_ref().map_or(0, |l| l.dims);
+    let mut model = new_model(&cli, layout, dz);
+    let cfg = TrainConfig {
+        batch_size: cli.batch,
+        max_epochs: cli.epochs,
+        lr: cli.lr,
+        patience: cli.patience,
+        elites: cli.members.min(5),
+        seed: cli.seed,
+        latent,
+        history_dropout: cli.history_dropout,
+        history_columns: layout.history_columns(),
+        context_rows: cli.context_rows,
+        ..Default::default()
+    };
+    println!(
+        "train: {} datasets, {} episodes, {} transitions, input {} (history {}, latent {dz}), {} members of {:?}",
+        sets.len(),
+        episodes.len(),
+        data.rows(),
+        model.input_dim(),
+        cli.history,
+        cli.members,
+        cli.hidden
+    );
+    let report = train_with_progress(&cli, &mut model, &data, &cfg)?;
+    let latents = print_latents(&sets, &model);
+    let file = model_file(&cli, layout, &sets, &data, &report, latents, model);
+    if let Some(dir) = cli.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    file.save(&cli.out)?;
+    for (path, rmse) in report::prediction_report(&file.model, &data, &cli.out, 2000)? {
+        println!(
+            "prediction plot {} (one-step RMS {rmse:.3})",
+            path.display()
+        );
+    }
+    println!("model: {}", cli.out.display());
+    Ok(())
+}
+
+/// The latent meta-training `--latent` asks for (structured: the datasets' labels).
+fn latent_training(cli: &Cli, sets: &[dataset::Dataset]) -> anyhow::Result<Option<LatentTraining>> {
+    Ok(match cli.latent {
         Latent::None => None,
         Latent::Structured => {
-            for s in &sets {
+            for s in sets {
                 if s.label.len() != cli.latent_dims {
                     bail!(
                         "{}: label {:?} has {} dimensions, --latent-dims is {}",
@@ -152,8 +197,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             mode: LatentMode::Unstructured { tasks: sets.len() },
             beta: cli.beta,
         }),
-    };
-    let dz = latent.as_ref().map_or(0, |l| l.dims);
+    })
+}
+
+/// The untrained ensemble (and context encoder), initialised from `--seed`.
+fn new_model(cli: &Cli, layout: HistoryLayout, dz: usize) -> ProbabilisticEnsemble {
     let mut rng = ChaCha8Rng::seed_from_u64(cli.seed);
     let mut model = ProbabilisticEnsemble::new(
         cli.members,
@@ -178,29 +226,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             || rng.random(),
         ));
     }
-    let cfg = TrainConfig {
-        batch_size: cli.batch,
-        max_epochs: cli.epochs,
-        lr: cli.lr,
-        patience: cli.patience,
-        elites: cli.members.min(5),
-        seed: cli.seed,
-        latent,
-        history_dropout: cli.history_dropout,
-        history_columns: layout.history_columns(),
-        context_rows: cli.context_rows,
-        ..Default::default()
-    };
-    println!(
-        "train: {} datasets, {} episodes, {} transitions, input {} (history {}, latent {dz}), {} members of {:?}",
-        sets.len(),
-        episodes.len(),
-        data.rows(),
-        model.input_dim(),
-        cli.history,
-        cli.members,
-        cli.hidden
-    );
+    model
+}
+
+/// Trains with a progress bar (hidden with `--quiet`) and prints the result.
+fn train_with_progress(
+    cli: &Cli,
+    model: &mut ProbabilisticEnsemble,
+    data: &mbrl::model::transitions::Transitions,
+    cfg: &TrainConfig,
+) -> anyhow::Result<TrainReport> {
     let bar = if cli.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -214,7 +249,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .progress_chars("=> "),
     );
     let start = Instant::now();
-    let report = train(&mut model, &data, &cfg, |e| {
+    let report = train(model, data, cfg, |e| {
         bar.set_position(e.epoch as u64);
         bar.set_message(format!(
             "hold-out NLL {:.3}, MSE {:.2e}",
@@ -224,7 +259,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     .context("training")?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
-
     println!(
         "trained {} epochs in {secs:.1} s ({:.0} transitions/s per epoch); best epoch {}",
         report.epochs,
@@ -238,14 +272,36 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     for (name, mse) in ["u", "v", "area"].iter().zip(&report.holdout_mse_per_dim) {
         println!("hold-out MSE {name:>4} {mse:.3e}");
     }
+    Ok(report)
+}
+
+/// Prints each task's learnt posterior; the same as JSON, for the model's metadata.
+fn print_latents(
+    sets: &[dataset::Dataset],
+    model: &ProbabilisticEnsemble,
+) -> Vec<serde_json::Value> {
     let mut latents = Vec::new();
     for (s, q) in sets.iter().zip(&model.latents) {
         let sigma: Vec<f32> = (0..q.dims()).map(|i| q.sigma(i)).collect();
         println!("latent {}: mean {:?} sigma {sigma:?}", s.name, q.mean);
         latents.push(serde_json::json!({"task": s.name, "mean": q.mean, "sigma": sigma}));
     }
+    latents
+}
+
+/// The model file: the trained model and what it was trained on, how.
+fn model_file(
+    cli: &Cli,
+    layout: HistoryLayout,
+    sets: &[dataset::Dataset],
+    data: &mbrl::model::transitions::Transitions,
+    report: &TrainReport,
+    latents: Vec<serde_json::Value>,
+    model: ProbabilisticEnsemble,
+) -> ModelFile {
     let hash = sets.iter().fold(0u64, |h, s| h.rotate_left(5) ^ s.hash);
-    let file = ModelFile {
+    let dz = model.latent_dims;
+    ModelFile {
         history: layout,
         meta: ModelMeta {
             format_version: FORMAT_VERSION,
@@ -290,17 +346,5 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             encoder_hidden: None,
         },
         model,
-    };
-    if let Some(dir) = cli.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    file.save(&cli.out)?;
-    for (path, rmse) in report::prediction_report(&file.model, &data, &cli.out, 2000)? {
-        println!(
-            "prediction plot {} (one-step RMS {rmse:.3})",
-            path.display()
-        );
-    }
-    println!("model: {}", cli.out.display());
-    Ok(())
 }
