@@ -131,29 +131,8 @@ fn to_bytes(v: &[f32]) -> Vec<u8> {
 impl ModelFile {
     /// Writes the model atomically (a temporary file renamed into place), owner-only.
     pub fn save(&self, path: &Path) -> Result<(), ModelFileError> {
-        let io = |source| ModelFileError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
+        let meta = self.described_meta();
         let m = &self.model;
-        let shape = m.net.shape();
-        let mut meta = self.meta.clone();
-        meta.format_version = FORMAT_VERSION;
-        meta.members = shape.members;
-        meta.input_dim = shape.input_dim;
-        meta.hidden = shape.hidden.clone();
-        meta.output_dim = m.output_dim();
-        meta.activation = match shape.activation {
-            Activation::Silu => "silu",
-            Activation::Relu => "relu",
-        }
-        .into();
-        meta.obs_history = self.history.obs_history;
-        meta.action_history = self.history.action_history;
-        meta.latent_dims = m.latent_dims;
-        meta.elites = m.elites.clone();
-        meta.encoder_hidden = m.encoder.as_ref().map(|e| e.net.shape().hidden.clone());
-
         if m.latents.len() != meta.tasks.len() {
             return Err(ModelFileError::Metadata {
                 path: path.to_path_buf(),
@@ -164,67 +143,11 @@ impl ModelFile {
                 ),
             });
         }
-        let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        for (i, l) in m.net.layers.iter().enumerate() {
-            tensors.push((
-                format!("layer{i}.weight"),
-                vec![shape.members, l.in_dim, l.out_dim],
-                to_bytes(&l.weights),
-            ));
-            tensors.push((
-                format!("layer{i}.bias"),
-                vec![shape.members, l.out_dim],
-                to_bytes(&l.bias),
-            ));
-        }
-        let d = m.output_dim();
-        tensors.push(("logvar.max".into(), vec![d], to_bytes(&m.bounds.max)));
-        tensors.push(("logvar.min".into(), vec![d], to_bytes(&m.bounds.min)));
-        tensors.push((
-            "input_norm.mean".into(),
-            vec![shape.input_dim],
-            to_bytes(&m.input_norm.mean),
-        ));
-        tensors.push((
-            "input_norm.std".into(),
-            vec![shape.input_dim],
-            to_bytes(&m.input_norm.std),
-        ));
-        tensors.push((
-            "target_norm.mean".into(),
-            vec![d],
-            to_bytes(&m.target_norm.mean),
-        ));
-        tensors.push((
-            "target_norm.std".into(),
-            vec![d],
-            to_bytes(&m.target_norm.std),
-        ));
-        if m.latent_dims > 0 && !m.latents.is_empty() {
-            let (t, dz) = (m.latents.len(), m.latent_dims);
-            let means: Vec<f32> = m.latents.iter().flat_map(|q| q.mean.clone()).collect();
-            let sig: Vec<f32> = m.latents.iter().flat_map(|q| q.log_sigma.clone()).collect();
-            tensors.push(("latents.mean".into(), vec![t, dz], to_bytes(&means)));
-            tensors.push(("latents.log_sigma".into(), vec![t, dz], to_bytes(&sig)));
-        }
-        if let Some(e) = &m.encoder {
-            for (i, l) in e.net.layers.iter().enumerate() {
-                tensors.push((
-                    format!("encoder.layer{i}.weight"),
-                    vec![1, l.in_dim, l.out_dim],
-                    to_bytes(&l.weights),
-                ));
-                tensors.push((
-                    format!("encoder.layer{i}.bias"),
-                    vec![1, l.out_dim],
-                    to_bytes(&l.bias),
-                ));
-            }
-        }
         let json = serde_json::to_string(&meta).map_err(|e| ModelFileError::Metadata {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
+        let tensors = tensors_of(m);
         let mut views = Vec::with_capacity(tensors.len());
         for (name, shape, bytes) in &tensors {
             let view = TensorView::new(Dtype::F32, shape.clone(), bytes).map_err(|e| {
@@ -244,17 +167,30 @@ impl ModelFile {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        let tmp = path.with_extension("safetensors.tmp");
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .mode(0o600)
-            .open(&tmp)
-            .map_err(io)?;
-        f.write_all(&bytes).map_err(io)?;
-        f.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        write_atomic(path, &bytes)
+    }
+
+    /// The description, brought in line with the model.
+    fn described_meta(&self) -> ModelMeta {
+        let m = &self.model;
+        let shape = m.net.shape();
+        let mut meta = self.meta.clone();
+        meta.format_version = FORMAT_VERSION;
+        meta.members = shape.members;
+        meta.input_dim = shape.input_dim;
+        meta.hidden = shape.hidden.clone();
+        meta.output_dim = m.output_dim();
+        meta.activation = match shape.activation {
+            Activation::Silu => "silu",
+            Activation::Relu => "relu",
+        }
+        .into();
+        meta.obs_history = self.history.obs_history;
+        meta.action_history = self.history.action_history;
+        meta.latent_dims = m.latent_dims;
+        meta.elites = m.elites.clone();
+        meta.encoder_hidden = m.encoder.as_ref().map(|e| e.net.shape().hidden.clone());
+        meta
     }
 
     /// Reads and validates a model file.
@@ -273,42 +209,7 @@ impl ModelFile {
             path: p(),
             reason: e.to_string(),
         })?;
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| ModelFileError::Format {
-                path: p(),
-                reason: e.to_string(),
-            })?;
-        let json = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(METADATA_KEY))
-            .ok_or_else(|| ModelFileError::Metadata {
-                path: p(),
-                reason: "absent".into(),
-            })?;
-        // The version first, so a newer file says so rather than failing on a new field.
-        let version = serde_json::from_str::<serde_json::Value>(json)
-            .ok()
-            .and_then(|v| v.get("format_version").and_then(|v| v.as_u64()));
-        match version {
-            Some(v) if v == u64::from(FORMAT_VERSION) => {}
-            Some(v) => {
-                return Err(ModelFileError::Version {
-                    path: p(),
-                    found: v as u32,
-                })
-            }
-            None => {
-                return Err(ModelFileError::Metadata {
-                    path: p(),
-                    reason: "no format_version".into(),
-                });
-            }
-        }
-        let meta: ModelMeta = serde_json::from_str(json).map_err(|e| ModelFileError::Metadata {
-            path: p(),
-            reason: e.to_string(),
-        })?;
+        let meta = read_meta(bytes, path)?;
         let activation = match meta.activation.as_str() {
             "silu" => Activation::Silu,
             "relu" => Activation::Relu,
@@ -329,108 +230,17 @@ impl ModelFile {
                 reason: "empty architecture".into(),
             });
         }
-        let history = HistoryLayout {
-            obs_history: meta.obs_history,
-            action_history: meta.action_history,
-        };
-        let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>, ModelFileError> {
-            let err = |reason: String| ModelFileError::Tensor {
-                path: p(),
-                name: name.to_owned(),
-                reason,
-            };
-            let t = st.tensor(name).map_err(|_| err("missing".into()))?;
-            if t.dtype() != Dtype::F32 {
-                return Err(err(format!("type {:?}, expected F32", t.dtype())));
-            }
-            if t.shape() != shape {
-                return Err(err(format!(
-                    "shape {:?}, the metadata implies {shape:?}",
-                    t.shape()
-                )));
-            }
-            Ok(t.data()
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect())
-        };
-        let shape = EnsembleShape {
-            members: meta.members,
-            input_dim: meta.input_dim,
-            hidden: meta.hidden.clone(),
-            output_dim: 2 * meta.output_dim,
-            activation,
-        };
-        let mut net = EnsembleMlp::zeros(shape);
-        for (i, l) in net.layers.iter_mut().enumerate() {
-            l.weights = tensor(
-                &format!("layer{i}.weight"),
-                &[meta.members, l.in_dim, l.out_dim],
-            )?;
-            l.bias = tensor(&format!("layer{i}.bias"), &[meta.members, l.out_dim])?;
-        }
-        let d = meta.output_dim;
-        let bounds = LogVarBounds {
-            max: tensor("logvar.max", &[d])?,
-            min: tensor("logvar.min", &[d])?,
-        };
-        let input_norm = Normalizer {
-            mean: tensor("input_norm.mean", &[meta.input_dim])?,
-            std: tensor("input_norm.std", &[meta.input_dim])?,
-        };
-        let target_norm = Normalizer {
-            mean: tensor("target_norm.mean", &[d])?,
-            std: tensor("target_norm.std", &[d])?,
-        };
-        let mut latents = Vec::new();
-        if meta.latent_dims > 0 && !meta.tasks.is_empty() {
-            let (t, dz) = (meta.tasks.len(), meta.latent_dims);
-            let means = tensor("latents.mean", &[t, dz])?;
-            let sig = tensor("latents.log_sigma", &[t, dz])?;
-            latents = (0..t)
-                .map(|k| Gaussian {
-                    mean: means[k * dz..(k + 1) * dz].to_vec(),
-                    log_sigma: sig[k * dz..(k + 1) * dz].to_vec(),
-                })
-                .collect();
-        }
         if let Some(&e) = meta.elites.iter().find(|&&e| e >= meta.members) {
             return Err(ModelFileError::Metadata {
                 path: p(),
                 reason: format!("elite {e} of {} members", meta.members),
             });
         }
-        let encoder = match &meta.encoder_hidden {
-            None => None,
-            Some(hidden) => {
-                let dz = meta.latent_dims;
-                if dz == 0 {
-                    return Err(ModelFileError::Metadata {
-                        path: p(),
-                        reason: "a context encoder without latent dimensions".into(),
-                    });
-                }
-                let (f, d) = (meta.input_dim - dz, meta.output_dim);
-                let mut e = ContextEncoder::new(f, d, dz, hidden.clone(), activation, || 0.0);
-                for (i, l) in e.net.layers.iter_mut().enumerate() {
-                    l.weights = tensor(
-                        &format!("encoder.layer{i}.weight"),
-                        &[1, l.in_dim, l.out_dim],
-                    )?;
-                    l.bias = tensor(&format!("encoder.layer{i}.bias"), &[1, l.out_dim])?;
-                }
-                Some(e)
-            }
-        };
-        let model = ProbabilisticEnsemble {
-            net,
-            bounds,
-            input_norm,
-            target_norm,
-            elites: meta.elites.clone(),
-            latent_dims: meta.latent_dims,
-            latents,
-            encoder,
+        let tensors = Tensors { st: &st, path };
+        let model = read_model(&tensors, &meta, activation)?;
+        let history = HistoryLayout {
+            obs_history: meta.obs_history,
+            action_history: meta.action_history,
         };
         Ok(Self {
             model,
@@ -438,4 +248,230 @@ impl ModelFile {
             meta,
         })
     }
+}
+
+/// Every tensor of `m`: name, shape, little-endian f32 bytes.
+fn tensors_of(m: &ProbabilisticEnsemble) -> Vec<(String, Vec<usize>, Vec<u8>)> {
+    let shape = m.net.shape();
+    let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (i, l) in m.net.layers.iter().enumerate() {
+        tensors.push((
+            format!("layer{i}.weight"),
+            vec![shape.members, l.in_dim, l.out_dim],
+            to_bytes(&l.weights),
+        ));
+        tensors.push((
+            format!("layer{i}.bias"),
+            vec![shape.members, l.out_dim],
+            to_bytes(&l.bias),
+        ));
+    }
+    let d = m.output_dim();
+    let vectors: [(&str, usize, &[f32]); 6] = [
+        ("logvar.max", d, &m.bounds.max),
+        ("logvar.min", d, &m.bounds.min),
+        ("input_norm.mean", shape.input_dim, &m.input_norm.mean),
+        ("input_norm.std", shape.input_dim, &m.input_norm.std),
+        ("target_norm.mean", d, &m.target_norm.mean),
+        ("target_norm.std", d, &m.target_norm.std),
+    ];
+    for (name, n, v) in vectors {
+        tensors.push((name.into(), vec![n], to_bytes(v)));
+    }
+    if m.latent_dims > 0 && !m.latents.is_empty() {
+        let (t, dz) = (m.latents.len(), m.latent_dims);
+        let means: Vec<f32> = m.latents.iter().flat_map(|q| q.mean.clone()).collect();
+        let sig: Vec<f32> = m.latents.iter().flat_map(|q| q.log_sigma.clone()).collect();
+        tensors.push(("latents.mean".into(), vec![t, dz], to_bytes(&means)));
+        tensors.push(("latents.log_sigma".into(), vec![t, dz], to_bytes(&sig)));
+    }
+    if let Some(e) = &m.encoder {
+        for (i, l) in e.net.layers.iter().enumerate() {
+            tensors.push((
+                format!("encoder.layer{i}.weight"),
+                vec![1, l.in_dim, l.out_dim],
+                to_bytes(&l.weights),
+            ));
+            tensors.push((
+                format!("encoder.layer{i}.bias"),
+                vec![1, l.out_dim],
+                to_bytes(&l.bias),
+            ));
+        }
+    }
+    tensors
+}
+
+/// Writes `bytes` to `path` through a temporary file renamed into place, owner-only.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelFileError> {
+    let io = |source| ModelFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let tmp = path.with_extension("safetensors.tmp");
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(0o600)
+        .open(&tmp)
+        .map_err(io)?;
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// The description in the file's header, its format version checked first (so a newer
+/// file says so rather than failing on a new field).
+fn read_meta(bytes: &[u8], path: &Path) -> Result<ModelMeta, ModelFileError> {
+    let p = || path.to_path_buf();
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| ModelFileError::Format {
+        path: p(),
+        reason: e.to_string(),
+    })?;
+    let json = header
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get(METADATA_KEY))
+        .ok_or_else(|| ModelFileError::Metadata {
+            path: p(),
+            reason: "absent".into(),
+        })?;
+    let version = serde_json::from_str::<serde_json::Value>(json)
+        .ok()
+        .and_then(|v| v.get("format_version").and_then(|v| v.as_u64()));
+    match version {
+        Some(v) if v == u64::from(FORMAT_VERSION) => {}
+        Some(v) => {
+            return Err(ModelFileError::Version {
+                path: p(),
+                found: v as u32,
+            })
+        }
+        None => {
+            return Err(ModelFileError::Metadata {
+                path: p(),
+                reason: "no format_version".into(),
+            });
+        }
+    }
+    serde_json::from_str(json).map_err(|e| ModelFileError::Metadata {
+        path: p(),
+        reason: e.to_string(),
+    })
+}
+
+/// A file's tensors, read as f32 of the shape the metadata implies.
+struct Tensors<'a> {
+    st: &'a SafeTensors<'a>,
+    path: &'a Path,
+}
+
+impl Tensors<'_> {
+    fn get(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, ModelFileError> {
+        let err = |reason: String| ModelFileError::Tensor {
+            path: self.path.to_path_buf(),
+            name: name.to_owned(),
+            reason,
+        };
+        let t = self.st.tensor(name).map_err(|_| err("missing".into()))?;
+        if t.dtype() != Dtype::F32 {
+            return Err(err(format!("type {:?}, expected F32", t.dtype())));
+        }
+        if t.shape() != shape {
+            return Err(err(format!(
+                "shape {:?}, the metadata implies {shape:?}",
+                t.shape()
+            )));
+        }
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+
+    /// The layers of `net` (of its shape), named `{prefix}layer{i}`, `members` deep.
+    fn layers(
+        &self,
+        net: &mut EnsembleMlp,
+        prefix: &str,
+        members: usize,
+    ) -> Result<(), ModelFileError> {
+        for (i, l) in net.layers.iter_mut().enumerate() {
+            l.weights = self.get(
+                &format!("{prefix}layer{i}.weight"),
+                &[members, l.in_dim, l.out_dim],
+            )?;
+            l.bias = self.get(&format!("{prefix}layer{i}.bias"), &[members, l.out_dim])?;
+        }
+        Ok(())
+    }
+}
+
+/// The model the metadata describes, from its tensors.
+fn read_model(
+    t: &Tensors<'_>,
+    meta: &ModelMeta,
+    activation: Activation,
+) -> Result<ProbabilisticEnsemble, ModelFileError> {
+    let shape = EnsembleShape {
+        members: meta.members,
+        input_dim: meta.input_dim,
+        hidden: meta.hidden.clone(),
+        output_dim: 2 * meta.output_dim,
+        activation,
+    };
+    let mut net = EnsembleMlp::zeros(shape);
+    t.layers(&mut net, "", meta.members)?;
+    let d = meta.output_dim;
+    let bounds = LogVarBounds {
+        max: t.get("logvar.max", &[d])?,
+        min: t.get("logvar.min", &[d])?,
+    };
+    let input_norm = Normalizer {
+        mean: t.get("input_norm.mean", &[meta.input_dim])?,
+        std: t.get("input_norm.std", &[meta.input_dim])?,
+    };
+    let target_norm = Normalizer {
+        mean: t.get("target_norm.mean", &[d])?,
+        std: t.get("target_norm.std", &[d])?,
+    };
+    let mut latents = Vec::new();
+    if meta.latent_dims > 0 && !meta.tasks.is_empty() {
+        let (n, dz) = (meta.tasks.len(), meta.latent_dims);
+        let means = t.get("latents.mean", &[n, dz])?;
+        let sig = t.get("latents.log_sigma", &[n, dz])?;
+        latents = (0..n)
+            .map(|k| Gaussian {
+                mean: means[k * dz..(k + 1) * dz].to_vec(),
+                log_sigma: sig[k * dz..(k + 1) * dz].to_vec(),
+            })
+            .collect();
+    }
+    let encoder = match &meta.encoder_hidden {
+        None => None,
+        Some(hidden) => {
+            let dz = meta.latent_dims;
+            if dz == 0 {
+                return Err(ModelFileError::Metadata {
+                    path: t.path.to_path_buf(),
+                    reason: "a context encoder without latent dimensions".into(),
+                });
+            }
+            let (f, d) = (meta.input_dim - dz, meta.output_dim);
+            let mut e = ContextEncoder::new(f, d, dz, hidden.clone(), activation, || 0.0);
+            t.layers(&mut e.net, "encoder.", 1)?;
+            Some(e)
+        }
+    };
+    Ok(ProbabilisticEnsemble {
+        net,
+        bounds,
+        input_norm,
+        target_norm,
+        elites: meta.elites.clone(),
+        latent_dims: meta.latent_dims,
+        latents,
+        encoder,
+    })
 }
