@@ -11,7 +11,7 @@ use shared_types::topics::{
 };
 use shared_types::{
     Health, LatentEstimate, PayloadObservation, PlanDiagnostics, SimGroundTruth, TaskEvent,
-    TaskEventKind, TrackState, VelocityCommand, Waypoints, WireMessage, MAX_LATENT_DIMS,
+    TaskEventKind, VelocityCommand, Waypoints, WireMessage, CONTROL_PERIOD_NS, MAX_LATENT_DIMS,
 };
 
 /// Distance from the truth, in every dimension, within which the latent estimate counts as
@@ -133,7 +133,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn tracked(o: &PayloadObservation) -> bool {
-    matches!(o.track(), Some(TrackState::Stable | TrackState::Held))
+    o.is_tracked()
 }
 
 impl Flight {
@@ -144,121 +144,23 @@ impl Flight {
 
     /// Reads `view` of the flight in `path`.
     pub fn from_log_view(path: &Path, view: View) -> anyhow::Result<Self> {
-        let mut obs: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
-        let mut frames: BTreeMap<u64, PayloadObservation> = BTreeMap::new();
-        // Tick → camera frame the command of that tick was planned from.
-        let mut planned_from: BTreeMap<u64, u64> = BTreeMap::new();
-        let mut goals: BTreeMap<u64, Waypoints> = BTreeMap::new();
-        let mut latents: Vec<(LatentEstimate, Option<SimGroundTruth>)> = Vec::new();
-        let mut truth: Option<SimGroundTruth> = None;
-        let mut flight = Flight::default();
+        let mut reading = Reading::default();
         let mut error: Option<anyhow::Error> = None;
         flight_log::read_log(path, |m| {
             if error.is_some() {
                 return;
             }
-            flight.whatif |= m.topic.starts_with(flight_log::WHATIF_PREFIX);
-            let Some(topic) = seen_as(m.topic, view) else {
-                return;
-            };
-            let r = (|| -> anyhow::Result<()> {
-                match topic {
-                    t if t == PAYLOAD_OBSERVATION.info.name => {
-                        let o: PayloadObservation = decode(m.data, path)?;
-                        frames.insert(o.frame_seq, o);
-                        obs.insert(o.header.step, o);
-                    }
-                    t if t == VELOCITY_COMMAND.info.name => {
-                        let c: VelocityCommand = decode(m.data, path)?;
-                        planned_from.insert(c.header.step, c.obs_frame_seq);
-                        flight.commands.insert(c.header.step, [c.vx, c.vy, c.vz]);
-                    }
-                    t if t == WAYPOINTS.info.name => {
-                        let w: Waypoints = decode(m.data, path)?;
-                        goals.insert(w.header.step, w);
-                    }
-                    t if t == LATENT_ESTIMATE.info.name => {
-                        let z = truth.filter(|t| t.latent_dims > 0);
-                        latents.push((decode(m.data, path)?, z));
-                    }
-                    t if t == SIM_GROUND_TRUTH.info.name => {
-                        let g: SimGroundTruth = decode(m.data, path)?;
-                        if !(g.payload_u_px.is_finite() && g.payload_v_px.is_finite()) {
-                            flight.out_of_frame += 1;
-                        }
-                        truth = Some(g);
-                    }
-                    t if t == TASK_EVENT.info.name => {
-                        let e: TaskEvent = decode(m.data, path)?;
-                        if e.kind().is_some_and(TaskEventKind::flushes_adaptation) {
-                            flight.task_changes.push(e.header.step);
-                        }
-                    }
-                    t if t == PLAN_DIAGNOSTICS.info.name => {
-                        let d: PlanDiagnostics = decode(m.data, path)?;
-                        flight.plan_ms.push(f64::from(d.plan_time_ms));
-                        flight.plans_cut_short += usize::from(d.budget_exhausted != 0);
-                    }
-                    t if t == HEALTH.info.name => {
-                        let h: Health = decode(m.data, path)?;
-                        if h.missed_deadlines > 0 {
-                            let name = match h.process.as_str() {
-                                "" => "unnamed",
-                                n => n,
-                            };
-                            flight
-                                .missed_by_process
-                                .insert(name.to_owned(), h.missed_deadlines);
-                        }
-                    }
-                    _ => {}
+            reading.flight.whatif |= m.topic.starts_with(flight_log::WHATIF_PREFIX);
+            if let Some(topic) = seen_as(m.topic, view) {
+                if let Err(e) = reading.take(topic, m.data, path) {
+                    error = Some(e);
                 }
-                Ok(())
-            })();
-            if let Err(e) = r {
-                error = Some(e);
             }
         })?;
-        if let Some(e) = error {
-            return Err(e);
+        match error {
+            Some(e) => Err(e),
+            None => Ok(reading.finish()),
         }
-        // A tick's observation is the one its command was planned from (in real time the
-        // camera sends several per tick); the tick's own otherwise.
-        let steps: Vec<u64> = if planned_from.is_empty() {
-            obs.keys().copied().collect()
-        } else {
-            planned_from.keys().copied().collect()
-        };
-        let first = steps.first().copied().unwrap_or(0);
-        let period_s = 0.25;
-        for k in steps {
-            let o = match planned_from.get(&k) {
-                Some(seq) => frames.get(seq).copied(),
-                None => obs.get(&k).copied(),
-            };
-            flight.ticks.push(Tick {
-                step: k,
-                t_s: (k - first) as f64 * period_s,
-                obs: o,
-                goal: goals.get(&k).copied(),
-            });
-        }
-        let t0 = latents.first().map_or(0, |l| l.0.header.stamp_ns);
-        flight.latents = latents
-            .iter()
-            .map(|(l, z)| LatentPoint {
-                step: l.header.step,
-                t_s: l.header.stamp_ns.saturating_sub(t0) as f64 * 1e-9,
-                dims: usize::from(z.map_or(l.dims, |z| z.latent_dims.min(l.dims)))
-                    .clamp(1, MAX_LATENT_DIMS),
-                mean: l.mean,
-                sigma: l.sigma,
-                truth: z.map(|z| z.latent),
-                epoch: l.task_epoch,
-            })
-            .collect();
-        flight.plan_ms.sort_by(f64::total_cmp);
-        Ok(flight)
     }
 
     /// Mean pixel error of each lap of a closed path (a lap: the waypoint index from
@@ -738,10 +640,125 @@ impl fmt::Display for FlightSummary {
     }
 }
 
+/// A flight as its log is read: each topic's messages by tick.
+#[derive(Default)]
+struct Reading {
+    obs: BTreeMap<u64, PayloadObservation>,
+    frames: BTreeMap<u64, PayloadObservation>,
+    /// Tick → camera frame the command of that tick was planned from.
+    planned_from: BTreeMap<u64, u64>,
+    goals: BTreeMap<u64, Waypoints>,
+    latents: Vec<(LatentEstimate, Option<SimGroundTruth>)>,
+    truth: Option<SimGroundTruth>,
+    flight: Flight,
+}
+
+impl Reading {
+    /// Takes one message of `topic`.
+    fn take(&mut self, topic: &str, data: &[u8], path: &Path) -> anyhow::Result<()> {
+        let flight = &mut self.flight;
+        match topic {
+            t if t == PAYLOAD_OBSERVATION.info.name => {
+                let o: PayloadObservation = decode(data, path)?;
+                self.frames.insert(o.frame_seq, o);
+                self.obs.insert(o.header.step, o);
+            }
+            t if t == VELOCITY_COMMAND.info.name => {
+                let c: VelocityCommand = decode(data, path)?;
+                self.planned_from.insert(c.header.step, c.obs_frame_seq);
+                flight.commands.insert(c.header.step, [c.vx, c.vy, c.vz]);
+            }
+            t if t == WAYPOINTS.info.name => {
+                let w: Waypoints = decode(data, path)?;
+                self.goals.insert(w.header.step, w);
+            }
+            t if t == LATENT_ESTIMATE.info.name => {
+                let z = self.truth.filter(|t| t.latent_dims > 0);
+                self.latents.push((decode(data, path)?, z));
+            }
+            t if t == SIM_GROUND_TRUTH.info.name => {
+                let g: SimGroundTruth = decode(data, path)?;
+                if !(g.payload_u_px.is_finite() && g.payload_v_px.is_finite()) {
+                    flight.out_of_frame += 1;
+                }
+                self.truth = Some(g);
+            }
+            t if t == TASK_EVENT.info.name => {
+                let e: TaskEvent = decode(data, path)?;
+                if e.kind().is_some_and(TaskEventKind::flushes_adaptation) {
+                    flight.task_changes.push(e.header.step);
+                }
+            }
+            t if t == PLAN_DIAGNOSTICS.info.name => {
+                let d: PlanDiagnostics = decode(data, path)?;
+                flight.plan_ms.push(f64::from(d.plan_time_ms));
+                flight.plans_cut_short += usize::from(d.budget_exhausted != 0);
+            }
+            t if t == HEALTH.info.name => {
+                let h: Health = decode(data, path)?;
+                if h.missed_deadlines > 0 {
+                    let name = match h.process.as_str() {
+                        "" => "unnamed",
+                        n => n,
+                    };
+                    flight
+                        .missed_by_process
+                        .insert(name.to_owned(), h.missed_deadlines);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The flight: ticks in order, each with the observation its command was planned from
+    /// (in real time the camera sends several per tick; the tick's own without commands).
+    fn finish(self) -> Flight {
+        let mut flight = self.flight;
+        let steps: Vec<u64> = if self.planned_from.is_empty() {
+            self.obs.keys().copied().collect()
+        } else {
+            self.planned_from.keys().copied().collect()
+        };
+        let first = steps.first().copied().unwrap_or(0);
+        let period_s = CONTROL_PERIOD_NS as f64 * 1e-9;
+        for k in steps {
+            let o = match self.planned_from.get(&k) {
+                Some(seq) => self.frames.get(seq).copied(),
+                None => self.obs.get(&k).copied(),
+            };
+            flight.ticks.push(Tick {
+                step: k,
+                t_s: (k - first) as f64 * period_s,
+                obs: o,
+                goal: self.goals.get(&k).copied(),
+            });
+        }
+        let t0 = self.latents.first().map_or(0, |l| l.0.header.stamp_ns);
+        flight.latents = self
+            .latents
+            .iter()
+            .map(|(l, z)| LatentPoint {
+                step: l.header.step,
+                t_s: l.header.stamp_ns.saturating_sub(t0) as f64 * 1e-9,
+                dims: usize::from(z.map_or(l.dims, |z| z.latent_dims.min(l.dims)))
+                    .clamp(1, MAX_LATENT_DIMS),
+                mean: l.mean,
+                sigma: l.sigma,
+                truth: z.map(|z| z.latent),
+                epoch: l.task_epoch,
+            })
+            .collect();
+        flight.plan_ms.sort_by(f64::total_cmp);
+        flight
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use shared_types::TrackState;
 
     /// A tick at waypoint `index` of an 8-point closed path, `e` px right of it (`None`:
     /// untracked).
