@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 use flight_log::LogError;
 use mbrl::model::history::{normalise_obs, Tick};
 use shared_types::topics::{PAYLOAD_OBSERVATION, TASK_EVENT, VELOCITY_COMMAND};
-use shared_types::{
-    PayloadObservation, TaskEvent, TaskEventKind, TrackState, VelocityCommand, WireMessage,
-};
+use shared_types::{PayloadObservation, TaskEvent, TaskEventKind, VelocityCommand, WireMessage};
 
 /// Why a dataset could not be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -99,52 +97,13 @@ pub fn read(path: &Path) -> Result<Dataset, DatasetError> {
 
 /// [`read`] on a file's bytes; `path` names it in errors.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
-    let mut episodes: Vec<Vec<Tick>> = Vec::new();
-    let mut pending: Option<(u64, Option<[f32; 3]>)> = None;
+    let mut reader = EpisodeReader::default();
     let mut error: Option<DatasetError> = None;
     let summary = flight_log::read_log_bytes(path, bytes, |m| {
         if error.is_some() {
             return;
         }
-        let result = (|| -> Result<(), String> {
-            if m.topic == TASK_EVENT.info.name {
-                let e = TaskEvent::from_json(m.data)?;
-                if e.kind()
-                    .is_some_and(|k| k == TaskEventKind::PathStart || k.flushes_adaptation())
-                {
-                    episodes.push(Vec::new());
-                    pending = None;
-                }
-            } else if m.topic == PAYLOAD_OBSERVATION.info.name {
-                let o = PayloadObservation::from_json(m.data)?;
-                let tracked = matches!(o.track(), Some(TrackState::Stable | TrackState::Held))
-                    && o.u_px.is_finite()
-                    && o.v_px.is_finite()
-                    && o.area_px.is_finite();
-                pending = Some((
-                    o.header.step,
-                    tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
-                ));
-            } else if m.topic == VELOCITY_COMMAND.info.name {
-                let c = VelocityCommand::from_json(m.data)?;
-                // The command of tick k follows observation k in the file.
-                if let Some((step, obs)) = pending.take() {
-                    if step == c.header.step {
-                        if episodes.is_empty() {
-                            episodes.push(Vec::new());
-                        }
-                        if let Some(ep) = episodes.last_mut() {
-                            ep.push(Tick {
-                                obs,
-                                action: [c.vx, c.vy, c.vz],
-                            });
-                        }
-                    }
-                }
-            }
-            Ok(())
-        })();
-        if let Err(reason) = result {
+        if let Err(reason) = reader.take(m.topic, m.data) {
             error = Some(DatasetError::Message {
                 path: path.to_owned(),
                 topic: m.topic.to_owned(),
@@ -169,6 +128,75 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
         .ok_or_else(|| DatasetError::NotADataset {
             path: path.to_owned(),
         })?;
+    let (label, name) = label_and_name(meta, path)?;
+    let mut episodes = reader.episodes;
+    episodes.retain(|e| e.len() > 1);
+    if episodes.is_empty() {
+        return Err(DatasetError::NoEpisodes {
+            path: path.to_owned(),
+        });
+    }
+    Ok(Dataset {
+        episodes,
+        label,
+        name,
+        hash: fnv1a(bytes),
+    })
+}
+
+/// A dataset's episodes as its messages are read: each observation paired with the
+/// command of its tick (which follows it in the file); a path start or a task change
+/// starts an episode.
+#[derive(Default)]
+struct EpisodeReader {
+    episodes: Vec<Vec<Tick>>,
+    pending: Option<(u64, Option<[f32; 3]>)>,
+}
+
+impl EpisodeReader {
+    fn take(&mut self, topic: &str, data: &[u8]) -> Result<(), String> {
+        if topic == TASK_EVENT.info.name {
+            let e = TaskEvent::from_json(data)?;
+            if e.kind()
+                .is_some_and(|k| k == TaskEventKind::PathStart || k.flushes_adaptation())
+            {
+                self.episodes.push(Vec::new());
+                self.pending = None;
+            }
+        } else if topic == PAYLOAD_OBSERVATION.info.name {
+            let o = PayloadObservation::from_json(data)?;
+            let tracked =
+                o.is_tracked() && o.u_px.is_finite() && o.v_px.is_finite() && o.area_px.is_finite();
+            self.pending = Some((
+                o.header.step,
+                tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
+            ));
+        } else if topic == VELOCITY_COMMAND.info.name {
+            let c = VelocityCommand::from_json(data)?;
+            let Some((step, obs)) = self.pending.take() else {
+                return Ok(());
+            };
+            if step == c.header.step {
+                if self.episodes.is_empty() {
+                    self.episodes.push(Vec::new());
+                }
+                if let Some(ep) = self.episodes.last_mut() {
+                    ep.push(Tick {
+                        obs,
+                        action: [c.vx, c.vy, c.vz],
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The dataset's latent label and its task's name, from its `dataset` metadata record.
+fn label_and_name(
+    meta: &std::collections::BTreeMap<String, String>,
+    path: &Path,
+) -> Result<(Vec<f32>, String), DatasetError> {
     let label_text = meta.get("latent").ok_or_else(|| DatasetError::NoLabel {
         path: path.to_owned(),
     })?;
@@ -197,18 +225,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
             })
             .unwrap_or_else(|| path.display().to_string()),
     };
-    episodes.retain(|e| e.len() > 1);
-    if episodes.is_empty() {
-        return Err(DatasetError::NoEpisodes {
-            path: path.to_owned(),
-        });
-    }
-    Ok(Dataset {
-        episodes,
-        label,
-        name,
-        hash: fnv1a(bytes),
-    })
+    Ok((label, name))
 }
 
 #[cfg(test)]
@@ -246,7 +263,7 @@ mod tests {
                 u_px: 320.0,
                 v_px: 240.0,
                 area_px: 400.0,
-                track_state: TrackState::Stable.to_wire(),
+                track_state: shared_types::TrackState::Stable.to_wire(),
                 ..Default::default()
             };
             w.write(obs, &o, header.stamp_ns).unwrap();
