@@ -174,6 +174,43 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         .iter()
         .map(|p| read(p))
         .collect::<anyhow::Result<Vec<_>>>()?;
+    let (train_set, windows) = split(cli, &sets)?;
+    let model = train_model(cli, &sets, &train_set)?;
+    let mut md = String::from("# The mass experiment (12-D quadcopter, simulation)\n\n");
+    md.push_str(&format!(
+        "A 5 × 3×200 latent ensemble trained on {} transitions of `sim_world collect-quad` \
+         (smoothed random set-points, {} held-out episodes per mass kept for inference); \
+         z inferred on the held-out flights with the network frozen, Adam lr 0.05, β 0.1, \
+         {} steps. `mass_experiment` (see README).\n\n",
+        train_set.rows(),
+        cli.holdout_episodes,
+        cli.steps
+    ));
+    md.push_str("Learned task posteriors (structured: means at the labels):\n\n| mass | label | σ |\n|---|---|---|\n");
+    for (s, q) in sets.iter().zip(&model.latents) {
+        md.push_str(&format!(
+            "| {:.2} kg | {:+.1} | {:.3} |\n",
+            s.mass_kg,
+            s.label,
+            q.sigma(0)
+        ));
+    }
+    let fig = inference_table(cli, &model, &sets, &windows, &mut md);
+    std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
+    let png = cli.out.join("mass-latent.png");
+    fig.save_png(&png)
+        .with_context(|| format!("writing {}", png.display()))?;
+    md.push_str("\n![z per step](mass-latent.png)\n");
+    let report_path = cli.out.join("mass.md");
+    std::fs::write(&report_path, &md)
+        .with_context(|| format!("writing {}", report_path.display()))?;
+    println!("wrote {} and {}", report_path.display(), png.display());
+    Ok(())
+}
+
+/// The training set (all but each mass's last `holdout_episodes` episodes) and, per mass,
+/// the held-out episodes as an inference window.
+fn split(cli: &Cli, sets: &[Dataset]) -> anyhow::Result<(Transitions, Vec<Transitions>)> {
     let (mut train_set, mut windows) = (empty(), Vec::new());
     for (task, s) in sets.iter().enumerate() {
         if s.episodes.len() <= cli.holdout_episodes {
@@ -191,6 +228,15 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         w.tasks.clear();
         windows.push(w);
     }
+    Ok((train_set, windows))
+}
+
+/// The 5 × 3×200 latent ensemble, meta-trained with the masses' labels.
+fn train_model(
+    cli: &Cli,
+    sets: &[Dataset],
+    train_set: &Transitions,
+) -> anyhow::Result<ProbabilisticEnsemble> {
     let mut rng = ChaCha8Rng::seed_from_u64(cli.seed);
     let mut model = ProbabilisticEnsemble::new(
         5,
@@ -214,7 +260,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         ..Default::default()
     };
     let started = Instant::now();
-    let report = train(&mut model, &train_set, &cfg, |_| {}).context("training")?;
+    let report = train(&mut model, train_set, &cfg, |_| {}).context("training")?;
     println!(
         "trained on {} transitions: {} epochs in {:.1} s, hold-out NLL {:.3}",
         train_set.rows(),
@@ -222,32 +268,24 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64(),
         report.holdout_nll
     );
+    Ok(model)
+}
 
-    let mut md = String::from("# The mass experiment (12-D quadcopter, simulation)\n\n");
-    md.push_str(&format!(
-        "A 5 × 3×200 latent ensemble trained on {} transitions of `sim_world collect-quad` \
-         (smoothed random set-points, {} held-out episodes per mass kept for inference); \
-         z inferred on the held-out flights with the network frozen, Adam lr 0.05, β 0.1, \
-         {} steps. `mass_experiment` (see README).\n\n",
-        train_set.rows(),
-        cli.holdout_episodes,
-        cli.steps
-    ));
-    md.push_str("Learned task posteriors (structured: means at the labels):\n\n| mass | label | σ |\n|---|---|---|\n");
-    for (s, q) in sets.iter().zip(&model.latents) {
-        md.push_str(&format!(
-            "| {:.2} kg | {:+.1} | {:.3} |\n",
-            s.mass_kg,
-            s.label,
-            q.sigma(0)
-        ));
-    }
+/// Inference on each mass's held-out window per batch size: the table (into `md`) and the
+/// figure of z per step.
+fn inference_table(
+    cli: &Cli,
+    model: &ProbabilisticEnsemble,
+    sets: &[Dataset],
+    windows: &[Transitions],
+    md: &mut String,
+) -> Figure {
     md.push_str(&format!(
         "\nInference per batch size (steps, and compute time, until within {TOLERANCE} of the \
          label for good; final error after {} steps; one thread):\n\n| batch | ms/step |",
         cli.steps
     ));
-    for s in &sets {
+    for s in sets {
         md.push_str(&format!(" {:.2} kg: steps, final err |", s.mass_kg));
     }
     md.push_str("\n|---|---|");
@@ -258,8 +296,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     for (b, &batch) in BATCHES.iter().enumerate() {
         let mut row = String::new();
         let mut ms = 0.0;
-        for (i, (s, w)) in sets.iter().zip(&windows).enumerate() {
-            let (means, per_step) = infer(&model, w, batch, cli.steps, cli.seed + i as u64);
+        for (i, (s, w)) in sets.iter().zip(windows).enumerate() {
+            let (means, per_step) = infer(model, w, batch, cli.steps, cli.seed + i as u64);
             ms = per_step * 1e3;
             let conv = converged_at(&means, s.label).map_or("no".to_owned(), |n| {
                 format!("{n} ({:.0} ms)", n as f64 * per_step * 1e3)
@@ -281,21 +319,12 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         md.push_str(&format!("| {batch} | {ms:.2} |{row}\n"));
         println!("batch {batch}: {ms:.2} ms/step;{row}");
     }
-    for s in &sets {
+    for s in sets {
         let label = vec![
             (0.0, f64::from(s.label)),
             (cli.steps as f64, f64::from(s.label)),
         ];
         fig = fig.series("", label, PALETTE[0], Style::Line);
     }
-    std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
-    let png = cli.out.join("mass-latent.png");
-    fig.save_png(&png)
-        .with_context(|| format!("writing {}", png.display()))?;
-    md.push_str("\n![z per step](mass-latent.png)\n");
-    let report_path = cli.out.join("mass.md");
-    std::fs::write(&report_path, &md)
-        .with_context(|| format!("writing {}", report_path.display()))?;
-    println!("wrote {} and {}", report_path.display(), png.display());
-    Ok(())
+    fig
 }
