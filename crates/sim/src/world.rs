@@ -236,65 +236,71 @@ pub struct TickOutput {
     pub truth: SimGroundTruth,
 }
 
+/// Checks the settings a world cannot run with.
+fn validate(params: &SimWorldParams) -> Result<(), WorldError> {
+    if !(params.substep_s > 0.0 && params.substep_s <= 0.005) {
+        return Err(WorldError::World(format!(
+            "substep_s = {}: must be in (0, 0.005]",
+            params.substep_s
+        )));
+    }
+    if !(params.camera.fps > 0.0 && params.camera.fps <= 240.0) {
+        return Err(WorldError::World(format!(
+            "camera.fps = {}: must be in (0, 240]",
+            params.camera.fps
+        )));
+    }
+    if params.latent.len() > shared_types::MAX_LATENT_DIMS {
+        return Err(WorldError::World(format!(
+            "latent has {} dimensions; at most {}",
+            params.latent.len(),
+            shared_types::MAX_LATENT_DIMS
+        )));
+    }
+    if !(params.wind_sigma_mps >= 0.0 && params.wind_tau_s > 0.0) {
+        return Err(WorldError::World(
+            "wind_sigma_mps must be >= 0 and wind_tau_s > 0".into(),
+        ));
+    }
+    if let Some(o) = params
+        .occlusions
+        .iter()
+        .find(|o| !(o[0].is_finite() && o[1].is_finite() && 0.0 <= o[0] && o[0] <= o[1]))
+    {
+        return Err(WorldError::World(format!(
+            "occlusions: [{}, {}] is not an interval of seconds [start, end] with 0 <= start <= end",
+            o[0], o[1]
+        )));
+    }
+    if let Some(k) = params.camera_knocks.iter().find(|k| {
+        !(k.from_s.is_finite()
+            && k.to_s.is_finite()
+            && 0.0 <= k.from_s
+            && k.from_s <= k.to_s
+            && k.offset_m.iter().all(|x| x.is_finite()))
+    }) {
+        return Err(WorldError::World(format!(
+            "camera_knocks: from_s = {}, to_s = {}, offset_m = {:?}: needs \
+             0 <= from_s <= to_s seconds and a finite offset",
+            k.from_s, k.to_s, k.offset_m
+        )));
+    }
+    for check in [
+        params.command_path.validate(),
+        params.tello_loop.validate(),
+        params.downwash.validate(),
+        params.battery.validate(),
+        params.tracker.validate(),
+    ] {
+        check.map_err(WorldError::World)?;
+    }
+    Ok(())
+}
+
 impl SimWorld {
     /// A world at time 0 with the drone hovering at the start position.
     pub fn new(params: SimWorldParams, seed: u64) -> Result<Self, WorldError> {
-        if !(params.substep_s > 0.0 && params.substep_s <= 0.005) {
-            return Err(WorldError::World(format!(
-                "substep_s = {}: must be in (0, 0.005]",
-                params.substep_s
-            )));
-        }
-        if !(params.camera.fps > 0.0 && params.camera.fps <= 240.0) {
-            return Err(WorldError::World(format!(
-                "camera.fps = {}: must be in (0, 240]",
-                params.camera.fps
-            )));
-        }
-        if params.latent.len() > shared_types::MAX_LATENT_DIMS {
-            return Err(WorldError::World(format!(
-                "latent has {} dimensions; at most {}",
-                params.latent.len(),
-                shared_types::MAX_LATENT_DIMS
-            )));
-        }
-        if !(params.wind_sigma_mps >= 0.0 && params.wind_tau_s > 0.0) {
-            return Err(WorldError::World(
-                "wind_sigma_mps must be >= 0 and wind_tau_s > 0".into(),
-            ));
-        }
-        if let Some(o) = params
-            .occlusions
-            .iter()
-            .find(|o| !(o[0].is_finite() && o[1].is_finite() && 0.0 <= o[0] && o[0] <= o[1]))
-        {
-            return Err(WorldError::World(format!(
-                "occlusions: [{}, {}] is not an interval of seconds [start, end] with 0 <= start <= end",
-                o[0], o[1]
-            )));
-        }
-        if let Some(k) = params.camera_knocks.iter().find(|k| {
-            !(k.from_s.is_finite()
-                && k.to_s.is_finite()
-                && 0.0 <= k.from_s
-                && k.from_s <= k.to_s
-                && k.offset_m.iter().all(|x| x.is_finite()))
-        }) {
-            return Err(WorldError::World(format!(
-                "camera_knocks: from_s = {}, to_s = {}, offset_m = {:?}: needs \
-                 0 <= from_s <= to_s seconds and a finite offset",
-                k.from_s, k.to_s, k.offset_m
-            )));
-        }
-        for check in [
-            params.command_path.validate(),
-            params.tello_loop.validate(),
-            params.downwash.validate(),
-            params.battery.validate(),
-            params.tracker.validate(),
-        ] {
-            check.map_err(WorldError::World)?;
-        }
+        validate(&params)?;
         let noise = NoiseStreams::new(seed);
         let start = Vector3::from(params.start_pos_m);
         // This flight's draws: the loop's spread, then the battery's charge.
