@@ -236,120 +236,129 @@ fn num(v: &serde_json::Value, key: &str) -> Option<f64> {
 pub fn run(plan: &SoakPlan) -> Result<Vec<PhaseReport>, HarnessError> {
     let _hog = plan.hog.then(Hog::start);
     let mut reports = Vec::new();
-
     if plan.realtime_s > 0.0 {
-        let started = Instant::now();
+        reports.push(realtime_phase(plan)?);
+    }
+    if plan.lockstep_s > 0.0 {
+        reports.push(lockstep_phase(plan)?);
+    }
+    Ok(reports)
+}
+
+/// One real-time flight of `realtime_s`, its memory from the warmed-up sample to the last.
+fn realtime_phase(plan: &SoakPlan) -> Result<PhaseReport, HarnessError> {
+    let started = Instant::now();
+    let f = fly(
+        plan,
+        &Flight {
+            dir: plan.work_dir.join("realtime"),
+            sim_s: plan.realtime_s,
+            clock: "realtime",
+        },
+    )?;
+    // Warmed up after 10 s (two samples); the end is the last sample.
+    let memory = f
+        .rss
+        .iter()
+        .filter_map(|(p, s)| {
+            Some(Memory {
+                process: p.clone(),
+                start_kib: *s.get(1).or(s.first())?,
+                end_kib: *s.last()?,
+            })
+        })
+        .collect();
+    Ok(PhaseReport {
+        phase: "real time",
+        flights: 1,
+        flown_s: plan.realtime_s,
+        wall_s: started.elapsed().as_secs_f64(),
+        missed_deadlines: f.analysis["missed_deadlines"].as_u64().unwrap_or(0),
+        plan_ms_p50: num(&f.analysis, "plan_ms_p50"),
+        plan_ms_p99: num(&f.analysis, "plan_ms_p99"),
+        tracking_error_px: num(&f.analysis, "tracking_error_px"),
+        memory,
+        log_bytes: f.log_bytes,
+        identical: None,
+        leftovers: f.leftovers,
+        clean: f.clean,
+    })
+}
+
+/// Lockstep flights one after another for `lockstep_s`: each the same flight (compared),
+/// memory from the first flight's peaks to the last's.
+fn lockstep_phase(plan: &SoakPlan) -> Result<PhaseReport, HarnessError> {
+    let started = Instant::now();
+    let mut r = PhaseReport {
+        phase: "lockstep",
+        identical: Some(true),
+        clean: true,
+        ..Default::default()
+    };
+    let mut first: Option<(serde_json::Value, Vec<(String, u64)>)> = None;
+    let mut last_peaks = Vec::new();
+    while r.flights == 0 || started.elapsed().as_secs_f64() < plan.lockstep_s {
         let f = fly(
             plan,
             &Flight {
-                dir: plan.work_dir.join("realtime"),
-                sim_s: plan.realtime_s,
-                clock: "realtime",
+                dir: plan.work_dir.join(format!("lockstep-{}", r.flights + 1)),
+                sim_s: plan.lockstep_flight_s,
+                clock: "lockstep",
             },
         )?;
-        // Warmed up after 10 s (two samples); the end is the last sample.
-        let memory = f
+        r.flights += 1;
+        r.flown_s += plan.lockstep_flight_s;
+        r.missed_deadlines += f.analysis["missed_deadlines"].as_u64().unwrap_or(0);
+        for (key, worst) in [
+            ("plan_ms_p50", &mut r.plan_ms_p50),
+            ("plan_ms_p99", &mut r.plan_ms_p99),
+        ] {
+            if let Some(v) = num(&f.analysis, key) {
+                *worst = Some(worst.map_or(v, |w: f64| w.max(v)));
+            }
+        }
+        r.log_bytes += f.log_bytes;
+        r.leftovers += f.leftovers;
+        r.clean &= f.clean;
+        let peaks: Vec<(String, u64)> = f
             .rss
             .iter()
-            .filter_map(|(p, s)| {
-                Some(Memory {
-                    process: p.clone(),
-                    start_kib: *s.get(1).or(s.first())?,
-                    end_kib: *s.last()?,
-                })
+            .map(|(p, s)| (p.clone(), s.iter().copied().max().unwrap_or(0)))
+            .collect();
+        // The flights are the same flight: equal analyses, but for the log's name and the
+        // plan times (wall-clock measurements).
+        let mut a = f.analysis.clone();
+        if let Some(o) = a.as_object_mut() {
+            for key in ["log", "plan_ms_p50", "plan_ms_p99"] {
+                o.remove(key);
+            }
+        }
+        match &first {
+            None => {
+                r.tracking_error_px = num(&a, "tracking_error_px");
+                first = Some((a, peaks.clone()));
+            }
+            Some((a0, _)) => {
+                if *a0 != a {
+                    r.identical = Some(false);
+                }
+            }
+        }
+        last_peaks = peaks;
+    }
+    if let Some((_, first_peaks)) = &first {
+        r.memory = first_peaks
+            .iter()
+            .zip(&last_peaks)
+            .map(|((p, a), (_, b))| Memory {
+                process: p.clone(),
+                start_kib: *a,
+                end_kib: *b,
             })
             .collect();
-        reports.push(PhaseReport {
-            phase: "real time",
-            flights: 1,
-            flown_s: plan.realtime_s,
-            wall_s: started.elapsed().as_secs_f64(),
-            missed_deadlines: f.analysis["missed_deadlines"].as_u64().unwrap_or(0),
-            plan_ms_p50: num(&f.analysis, "plan_ms_p50"),
-            plan_ms_p99: num(&f.analysis, "plan_ms_p99"),
-            tracking_error_px: num(&f.analysis, "tracking_error_px"),
-            memory,
-            log_bytes: f.log_bytes,
-            identical: None,
-            leftovers: f.leftovers,
-            clean: f.clean,
-        });
     }
-
-    if plan.lockstep_s > 0.0 {
-        let started = Instant::now();
-        let mut r = PhaseReport {
-            phase: "lockstep",
-            identical: Some(true),
-            clean: true,
-            ..Default::default()
-        };
-        let mut first: Option<(serde_json::Value, Vec<(String, u64)>)> = None;
-        let mut last_peaks = Vec::new();
-        while r.flights == 0 || started.elapsed().as_secs_f64() < plan.lockstep_s {
-            let f = fly(
-                plan,
-                &Flight {
-                    dir: plan.work_dir.join(format!("lockstep-{}", r.flights + 1)),
-                    sim_s: plan.lockstep_flight_s,
-                    clock: "lockstep",
-                },
-            )?;
-            r.flights += 1;
-            r.flown_s += plan.lockstep_flight_s;
-            r.missed_deadlines += f.analysis["missed_deadlines"].as_u64().unwrap_or(0);
-            for (key, worst) in [
-                ("plan_ms_p50", &mut r.plan_ms_p50),
-                ("plan_ms_p99", &mut r.plan_ms_p99),
-            ] {
-                if let Some(v) = num(&f.analysis, key) {
-                    *worst = Some(worst.map_or(v, |w: f64| w.max(v)));
-                }
-            }
-            r.log_bytes += f.log_bytes;
-            r.leftovers += f.leftovers;
-            r.clean &= f.clean;
-            let peaks: Vec<(String, u64)> = f
-                .rss
-                .iter()
-                .map(|(p, s)| (p.clone(), s.iter().copied().max().unwrap_or(0)))
-                .collect();
-            // The flights are the same flight: equal analyses, but for the log's name and the
-            // plan times (wall-clock measurements).
-            let mut a = f.analysis.clone();
-            if let Some(o) = a.as_object_mut() {
-                for key in ["log", "plan_ms_p50", "plan_ms_p99"] {
-                    o.remove(key);
-                }
-            }
-            match &first {
-                None => {
-                    r.tracking_error_px = num(&a, "tracking_error_px");
-                    first = Some((a, peaks.clone()));
-                }
-                Some((a0, _)) => {
-                    if *a0 != a {
-                        r.identical = Some(false);
-                    }
-                }
-            }
-            last_peaks = peaks;
-        }
-        if let Some((_, first_peaks)) = &first {
-            r.memory = first_peaks
-                .iter()
-                .zip(&last_peaks)
-                .map(|((p, a), (_, b))| Memory {
-                    process: p.clone(),
-                    start_kib: *a,
-                    end_kib: *b,
-                })
-                .collect();
-        }
-        r.wall_s = started.elapsed().as_secs_f64();
-        reports.push(r);
-    }
-    Ok(reports)
+    r.wall_s = started.elapsed().as_secs_f64();
+    Ok(r)
 }
 
 /// The reports as a markdown table.
