@@ -250,143 +250,38 @@ impl PackedLayer {
         }
         let base = member * self.member_len;
         let mut offset = base;
-        let k = self.in_dim;
         for &(c0, w) in &self.panels {
             // SAFETY: the panel's weights, the bias's columns c0.. and the input rows are
             // inside their buffers (asserted above, and by packing); the store's by the
             // caller's condition.
             unsafe {
-                let bias = bias.as_ptr().add(c0);
-                let cols = w.min(self.out_dim - c0);
-                let store = store.offset(0, c0);
-                match (self.kernel, self.format) {
-                    (Kernel::Portable, _) => portable::layer(
+                let call = PanelCall {
+                    n,
+                    input,
+                    input_bf16,
+                    bias: bias.as_ptr().add(c0),
+                    cols: w.min(self.out_dim - c0),
+                    w,
+                    offset,
+                    epilogue,
+                    store: store.offset(0, c0),
+                };
+                match self.kernel {
+                    Kernel::Portable => portable::layer(
                         n,
                         self.in_dim,
                         self.out_dim,
                         input,
                         &self.f32_weights[base..base + self.member_len],
-                        bias,
+                        call.bias,
                         epilogue,
-                        store,
+                        call.store,
                     ),
                     #[cfg(target_arch = "x86_64")]
-                    (Kernel::Avx2, Format::F32) => {
-                        use crate::inference::avx2::{tile, LANES, MR};
-                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
-                        over_rows!(
-                            tile,
-                            MR,
-                            n,
-                            k,
-                            k,
-                            input.as_ptr(),
-                            v,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::F32) if self.narrow => {
-                        use crate::inference::avx2::{tile, LANES};
-                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
-                        over_rows!(
-                            tile,
-                            NARROW_MR,
-                            n,
-                            k,
-                            k,
-                            input.as_ptr(),
-                            v,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::F32) if w == 8 => {
-                        use crate::inference::avx512_ymm::tile;
-                        let panel = self.f32_weights.as_ptr().add(offset);
-                        over_rows!(
-                            tile,
-                            NARROW_MR,
-                            n,
-                            k,
-                            k,
-                            input.as_ptr(),
-                            1,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::Bf16) if w == 8 => {
-                        use crate::inference::avx512_ymm::tile_bf16;
-                        let panel = self.bf16_weights.as_ptr().add(offset);
-                        let a = input_bf16.as_ptr();
-                        over_rows!(
-                            tile_bf16,
-                            NARROW_MR,
-                            n,
-                            k,
-                            k / 2,
-                            a,
-                            1,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::F32) => {
-                        use crate::inference::avx512::{tile, LANES, MR};
-                        let (panel, v) = (self.f32_weights.as_ptr().add(offset), w / LANES);
-                        over_rows!(
-                            tile,
-                            MR,
-                            n,
-                            k,
-                            k,
-                            input.as_ptr(),
-                            v,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    (_, Format::Bf16) => {
-                        use crate::inference::avx512::{LANES, MR};
-                        use crate::inference::avx512_bf16::tile;
-                        let (panel, v) = (self.bf16_weights.as_ptr().add(offset), w / LANES);
-                        let a = input_bf16.as_ptr();
-                        over_rows!(
-                            tile,
-                            MR,
-                            n,
-                            k,
-                            k / 2,
-                            a,
-                            v,
-                            panel,
-                            bias,
-                            cols,
-                            epilogue,
-                            store
-                        )
-                    }
+                    _ => match self.format {
+                        Format::F32 => self.f32_panel(&call),
+                        Format::Bf16 => self.bf16_panel(&call),
+                    },
                     #[cfg(not(target_arch = "x86_64"))]
                     _ => unreachable!("only the portable kernel is selectable off x86_64"),
                 }
@@ -394,4 +289,81 @@ impl PackedLayer {
             offset += self.in_dim * w;
         }
     }
+
+    /// One panel of an f32 layer through its tile: AVX2's, the narrow output layer's on
+    /// the AVX2 tile, the 8-wide ymm tail's, or AVX-512's.
+    ///
+    /// # Safety
+    /// As [`PackedLayer::run`]'s, for the panel `c` describes.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn f32_panel(&self, c: &PanelCall<'_>) {
+        let k = self.in_dim;
+        // SAFETY: the caller's.
+        unsafe {
+            let (panel, a) = (self.f32_weights.as_ptr().add(c.offset), c.input.as_ptr());
+            let (n, bias, cols, epilogue, store) = (c.n, c.bias, c.cols, c.epilogue, c.store);
+            if self.kernel == Kernel::Avx2 {
+                use crate::inference::avx2::{tile, LANES, MR};
+                let v = c.w / LANES;
+                over_rows!(tile, MR, n, k, k, a, v, panel, bias, cols, epilogue, store)
+            } else if self.narrow {
+                use crate::inference::avx2::{tile, LANES};
+                let v = c.w / LANES;
+                over_rows!(tile, NARROW_MR, n, k, k, a, v, panel, bias, cols, epilogue, store)
+            } else if c.w == 8 {
+                use crate::inference::avx512_ymm::tile;
+                over_rows!(tile, NARROW_MR, n, k, k, a, 1, panel, bias, cols, epilogue, store)
+            } else {
+                use crate::inference::avx512::{tile, LANES, MR};
+                let v = c.w / LANES;
+                over_rows!(tile, MR, n, k, k, a, v, panel, bias, cols, epilogue, store)
+            }
+        }
+    }
+
+    /// One panel of a bf16 layer: the 8-wide ymm tail's tile, or AVX512-BF16's.
+    ///
+    /// # Safety
+    /// As [`PackedLayer::run`]'s, for the panel `c` describes.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn bf16_panel(&self, c: &PanelCall<'_>) {
+        let k = self.in_dim;
+        // SAFETY: the caller's.
+        unsafe {
+            let (panel, a) = (
+                self.bf16_weights.as_ptr().add(c.offset),
+                c.input_bf16.as_ptr(),
+            );
+            let (n, bias, cols, epilogue, store) = (c.n, c.bias, c.cols, c.epilogue, c.store);
+            let kp = k / 2;
+            if c.w == 8 {
+                use crate::inference::avx512_ymm::tile_bf16;
+                over_rows!(tile_bf16, NARROW_MR, n, k, kp, a, 1, panel, bias, cols, epilogue, store)
+            } else {
+                use crate::inference::avx512::{LANES, MR};
+                use crate::inference::avx512_bf16::tile;
+                let v = c.w / LANES;
+                over_rows!(tile, MR, n, k, kp, a, v, panel, bias, cols, epilogue, store)
+            }
+        }
+    }
+}
+
+/// What one panel's tile loop needs besides the kernel.
+#[derive(Clone, Copy)]
+struct PanelCall<'a> {
+    n: usize,
+    input: &'a [f32],
+    input_bf16: &'a [u16],
+    /// The bias from the panel's first column.
+    bias: *const f32,
+    /// The panel's real columns (the last panel may be padded).
+    cols: usize,
+    /// The panel's width.
+    w: usize,
+    /// Where its weights start.
+    offset: usize,
+    epilogue: Epilogue,
+    /// The store from the panel's first column.
+    store: Store,
 }
