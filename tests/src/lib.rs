@@ -4,6 +4,9 @@
 //!
 //! The end-to-end tests in this package's `tests/` spawn the real process binaries; they are
 //! built by `cargo build --workspace --bins` (which `scripts/test.sh` runs first).
+// Test support: a fault scenario or a soak phase reads as one run (the workspace's
+// too_many_lines is for the pipeline's code).
+#![allow(clippy::too_many_lines)]
 #![warn(missing_docs)]
 
 pub mod bootstrap;

@@ -2,7 +2,7 @@
 //! killed (-9) and restarted mid-flight, the logger killed, and the Tello link path under
 //! packet loss and duplicates with the camera as rendered frames through the real tracker,
 //! ended by SIGINT to launch.sh.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::too_many_lines)]
 
 use std::path::Path;
 use std::process::Command;

@@ -206,6 +206,19 @@ impl V4l2Camera {
             maps: Vec::new(),
             seq: 0,
         };
+        cam.set_format(device, width, height)?;
+        cam.map_buffers(device)?;
+        let mut kind = BUF_TYPE_VIDEO_CAPTURE as libc::c_int;
+        // SAFETY: STREAMON takes the buffer type as an int.
+        if unsafe { xioctl(fd, VIDIOC_STREAMON, &mut kind) } < 0 {
+            return Err(os_error(device, "starting the stream (VIDIOC_STREAMON)"));
+        }
+        Ok(cam)
+    }
+
+    /// Checks that the device captures and streams, and sets `width × height` YUYV.
+    fn set_format(&self, device: &Path, width: usize, height: usize) -> Result<(), SourceError> {
+        let fd = self.fd;
         let mut cap = Capability::default();
         // SAFETY: QUERYCAP fills a v4l2_capability.
         if unsafe { xioctl(fd, VIDIOC_QUERYCAP, &mut cap) } < 0 {
@@ -251,6 +264,12 @@ impl V4l2Camera {
                 ),
             });
         }
+        Ok(())
+    }
+
+    /// Requests the driver's buffers, maps each (read-only) and queues it.
+    fn map_buffers(&mut self, device: &Path) -> Result<(), SourceError> {
+        let fd = self.fd;
         let mut req = RequestBuffers {
             count: BUFFERS,
             kind: BUF_TYPE_VIDEO_CAPTURE,
@@ -286,7 +305,7 @@ impl V4l2Camera {
             if ptr == libc::MAP_FAILED {
                 return Err(os_error(device, "mapping a buffer"));
             }
-            cam.maps.push(Mapping {
+            self.maps.push(Mapping {
                 ptr,
                 len: buf.length as usize,
             });
@@ -295,12 +314,7 @@ impl V4l2Camera {
                 return Err(os_error(device, "queueing a buffer (VIDIOC_QBUF)"));
             }
         }
-        let mut kind = BUF_TYPE_VIDEO_CAPTURE as libc::c_int;
-        // SAFETY: STREAMON takes the buffer type as an int.
-        if unsafe { xioctl(fd, VIDIOC_STREAMON, &mut kind) } < 0 {
-            return Err(os_error(device, "starting the stream (VIDIOC_STREAMON)"));
-        }
-        Ok(cam)
+        Ok(())
     }
 }
 
