@@ -22,7 +22,7 @@ use crate::health::HealthReporter;
 use crate::live_ports::{LiveInput, LiveOutput};
 use crate::lockstep::Awaited;
 use crate::loop_stats::LoopStats;
-use crate::node::{Node, PortsError, Tick, TickError};
+use crate::node::{Node, PortsError, Tick, TickFailed};
 use crate::node_ports::{InputPort, Lockstep, OutputPort};
 use crate::shutdown::Shutdown;
 use crate::tick_clock::TickClock;
@@ -63,16 +63,8 @@ pub enum DriveError {
         waited: Duration,
     },
     /// The node's tick failed.
-    #[error("{node}: tick {k}: {source}")]
-    Tick {
-        /// The node.
-        node: &'static str,
-        /// The tick.
-        k: u64,
-        /// Its error.
-        #[source]
-        source: TickError,
-    },
+    #[error(transparent)]
+    Tick(#[from] TickFailed),
 }
 
 /// The inputs on the bus (read through `&self`, so an event loop can hold their listeners).
@@ -110,7 +102,7 @@ impl<N: Node> Core<'_, N> {
         }
         self.node
             .tick(&tick, &self.inputs, &mut self.out)
-            .map_err(|source| DriveError::Tick {
+            .map_err(|source| TickFailed {
                 node: N::NAME,
                 k: tick.k,
                 source,

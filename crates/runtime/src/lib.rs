@@ -53,7 +53,7 @@ pub use frames::{FramePublisher, FrameSubscriber};
 pub use health::{HealthReporter, HEALTH_PERIOD_NS};
 pub use logging::init_logging;
 pub use loop_stats::{LoopStats, TimingSummary};
-pub use node::{Node, NodeStatus, Ports, PortsError, Realtime, Tick, TickError};
+pub use node::{Node, NodeStatus, Ports, PortsError, Realtime, Tick, TickError, TickFailed};
 pub use node_ports::{InputPort, Lockstep, OutputPort, DEFAULT_INPUT_BUFFER};
 pub use priority::lower_priority;
 pub use publisher::{linger, Publisher, LINGER};

@@ -11,6 +11,19 @@ use crate::node_ports::{InputPort, Lockstep, OutputPort};
 /// What a node's tick may fail with (anything the process's own logic raises).
 pub type TickError = Box<dyn std::error::Error + Send + Sync>;
 
+/// A node's tick failed (on the bus or in a replay).
+#[derive(Debug, thiserror::Error)]
+#[error("{node}: tick {k}: {source}")]
+pub struct TickFailed {
+    /// The node.
+    pub node: &'static str,
+    /// The tick.
+    pub k: u64,
+    /// Its error.
+    #[source]
+    pub source: TickError,
+}
+
 /// The tick being run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tick {

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 
 use crate::config::ClockMode;
-use crate::node::{Node, PortsError, Tick, TickError};
+use crate::node::{Node, PortsError, Tick, TickFailed};
 use crate::node_ports::{Due, InputPort};
 
 /// One recorded message.
@@ -59,16 +59,8 @@ pub enum ReplayError {
     #[error(transparent)]
     Ports(#[from] PortsError),
     /// The node's tick failed.
-    #[error("{node}: tick {k}: {source}")]
-    Tick {
-        /// The node.
-        node: &'static str,
-        /// The tick.
-        k: u64,
-        /// Its error.
-        #[source]
-        source: TickError,
-    },
+    #[error(transparent)]
+    Tick(#[from] TickFailed),
 }
 
 impl Tape {
@@ -152,7 +144,7 @@ pub fn replay<N: Node>(node: &mut N, tape: &Tape, period_ns: u64) -> Result<Tape
             period_ns,
         };
         node.tick(&tick, &inputs, &mut out)
-            .map_err(|source| ReplayError::Tick {
+            .map_err(|source| TickFailed {
                 node: N::NAME,
                 k,
                 source,
