@@ -315,7 +315,7 @@ mod tests {
     use shared_types::topics::{PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
     use shared_types::{PayloadObservation, VelocityCommand, WireMessage};
 
-    use crate::node::{Ports, Realtime};
+    use crate::node::{Ports, Realtime, TickError};
     use crate::node_ports::{InputPort, Lockstep, OutputPort};
 
     /// Echoes, per tick, the observation's frame and the commands it saw.
