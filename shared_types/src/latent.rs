@@ -8,10 +8,14 @@ pub const MAX_LATENT_DIMS: usize = 4;
 
 wire_struct! {
     /// The current posterior q(z) = N(mean, diag sigma²) inferred from recent flight.
-    #[type_name("latent_flight::LatentEstimate::v1")]
+    #[type_name("latent_flight::LatentEstimate::v2")]
     pub message struct LatentEstimate {
         /// Common header; `step` is the tick whose transitions the estimate includes.
         pub header: Header [""],
+        /// FNV-1a hash of the model file the estimate was inferred through (0: unknown): z
+        /// means something only to the model it was inferred for, so a planner flying
+        /// another model refuses it.
+        pub model_hash: u64 [""],
         /// Posterior mean per dimension (the first `dims` are used).
         pub mean: [f32; 4] [""],
         /// Posterior standard deviation per dimension.

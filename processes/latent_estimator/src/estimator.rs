@@ -26,6 +26,8 @@ const SEED_SALT: u64 = 0x4c41_5445_4e54;
 pub struct Estimator {
     cfg: EstimatorConfig,
     model: ProbabilisticEnsemble,
+    /// The model file's hash, carried by every estimate.
+    model_hash: u64,
     window: TaskWindow,
     q: OnlinePosterior,
     rng: ChaCha8Rng,
@@ -40,7 +42,7 @@ impl Estimator {
     /// Loads the model `cfg` names (it must have a latent input); the random stream is
     /// seeded from the run's `seed`.
     pub fn new(cfg: EstimatorConfig, seed: u64) -> anyhow::Result<Self> {
-        let file = ModelFile::load(&cfg.model)
+        let (file, model_hash) = ModelFile::load_hashed(&cfg.model)
             .with_context(|| format!("loading the model {}", cfg.model.display()))?;
         let model = file.model;
         if model.latent_dims == 0 {
@@ -59,6 +61,7 @@ impl Estimator {
             epoch: 0,
             settle_until: 0,
             model,
+            model_hash,
             cfg,
         })
     }
@@ -134,6 +137,7 @@ impl Estimator {
         };
         let q = self.q.posterior();
         let mut est = LatentEstimate {
+            model_hash: self.model_hash,
             window_len: self.window.len() as u32,
             inference_steps: steps as u32,
             task_epoch: self.epoch,

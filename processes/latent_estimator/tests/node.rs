@@ -157,6 +157,13 @@ fn lockstep_observation_k_closes_the_transition_of_command_k_minus_1() {
     let mut node = estimator(tmp.path());
     let first = lockstep(&mut node, 0, true, vec![]);
     assert_eq!((first.header.step, first.window_len, first.dims), (0, 0, 1));
+    let hash = ModelFile::load_hashed(&tmp.path().join("model.safetensors"))
+        .unwrap()
+        .1;
+    assert_eq!(
+        first.model_hash, hash,
+        "every estimate names its model file"
+    );
     for k in 1..6 {
         let e = lockstep(&mut node, k, true, vec![]);
         assert_eq!(e.window_len, k as u32, "one transition per tick");

@@ -16,22 +16,23 @@ use shared_types::CONTROL_PERIOD_NS;
 use crate::config::PlannerConfig;
 
 /// The controller of `cfg` (of kind `kind`), its random streams seeded from `seed`; plans
-/// stop at `budget` (`None`: every iteration runs, as lockstep needs).
+/// stop at `budget` (`None`: every iteration runs, as lockstep needs). With it, the hash of
+/// its model file (`None`: PID, no model).
 pub(crate) fn controller(
     cfg: &PlannerConfig,
     kind: ControllerKind,
     seed: u64,
     budget: Option<Duration>,
-) -> anyhow::Result<Box<dyn Controller>> {
+) -> anyhow::Result<(Box<dyn Controller>, Option<u64>)> {
     if kind == ControllerKind::Pid {
-        return Ok(Box::new(PidController::new(cfg.pid.clone())));
+        return Ok((Box::new(PidController::new(cfg.pid.clone())), None));
     }
     let path = cfg
         .model
         .as_ref()
         .context("mpc_planner.model: a model-based controller needs a model file")?;
-    let file =
-        ModelFile::load(path).with_context(|| format!("loading the model {}", path.display()))?;
+    let (file, hash) = ModelFile::load_hashed(path)
+        .with_context(|| format!("loading the model {}", path.display()))?;
     let wants_latent = matches!(kind, ControllerKind::Latent | ControllerKind::KnownLatent);
     if wants_latent != (file.model.latent_dims > 0) {
         bail!(
@@ -90,5 +91,5 @@ pub(crate) fn controller(
     if kind == ControllerKind::Latent && cfg.probe.duration_s > 0.0 {
         mpc.probe = Some(Probe::new(cfg.probe, CONTROL_PERIOD_NS as f32 * 1e-9));
     }
-    Ok(Box::new(mpc))
+    Ok((Box::new(mpc), Some(hash)))
 }

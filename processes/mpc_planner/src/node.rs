@@ -50,6 +50,10 @@ pub struct PlannerNode {
     cfg: PlannerConfig,
     ctl: Box<dyn Controller>,
     uses_latent: bool,
+    /// The hash of the model file flown (`None`: PID).
+    model_hash: Option<u64>,
+    /// Estimates refused: inferred through another model than the one flown.
+    foreign_estimates: u64,
     follower: Option<WaypointFollower>,
     goals: Vec<Point>,
     /// The task epoch of the last estimate (a new one starts the probe).
@@ -78,10 +82,12 @@ impl PlannerNode {
                 clock.period_ns() / 1_000_000
             );
         }
-        let ctl = controller(&cfg, kind, seed, budget)?;
+        let (ctl, model_hash) = controller(&cfg, kind, seed, budget)?;
         Ok(Self {
             ctl,
             uses_latent: kind == ControllerKind::Latent,
+            model_hash,
+            foreign_estimates: 0,
             follower: None,
             goals: vec![[0.0f32; 3]; cfg.horizon + 1],
             epoch: None,
@@ -94,6 +100,20 @@ impl PlannerNode {
     }
 
     fn set_latent(&mut self, e: &LatentEstimate) {
+        // z means something only to the model it was inferred through.
+        if e.model_hash != 0 && Some(e.model_hash) != self.model_hash {
+            if self.foreign_estimates == 0 {
+                tracing::error!(
+                    "latent estimates inferred through the model {:016x}, but this planner \
+                     flies {:016x}: refused (the estimator and the planner must load the same \
+                     model file)",
+                    e.model_hash,
+                    self.model_hash.unwrap_or(0)
+                );
+            }
+            self.foreign_estimates += 1;
+            return;
+        }
         if self.epoch != Some(e.task_epoch) {
             self.epoch = Some(e.task_epoch);
             self.ctl.task_changed();
@@ -261,8 +281,8 @@ impl Node for PlannerNode {
 
     fn status(&self) -> NodeStatus {
         NodeStatus {
-            unusable: self.unusable,
-            degraded: self.blind.given_up(),
+            unusable: self.unusable + self.foreign_estimates,
+            degraded: self.blind.given_up() || self.foreign_estimates > 0,
         }
     }
 }

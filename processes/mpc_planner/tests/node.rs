@@ -1,17 +1,32 @@
 //! The planner's logic in process: its node ticked by hand, no bus, no binary.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use std::path::{Path, PathBuf};
+
+use mbrl::model::ensemble_mlp::Activation;
+use mbrl::model::history::HistoryLayout;
+use mbrl::model::model_file::{ModelFile, ModelMeta, FORMAT_VERSION};
+use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mpc_planner::{PlannerConfig, PlannerInputs, PlannerNode, PlannerOutputs};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use runtime::config::{ClockConfig, ClockMode, MissionFile};
 use runtime::{Node, Tick};
-use shared_types::{CommandSource, PayloadObservation, TrackState};
+use shared_types::{CommandSource, LatentEstimate, PayloadObservation, TrackState};
 
 const PERIOD_NS: u64 = 250_000_000;
 
 fn planner(extra: &str, mode: ClockMode) -> PlannerNode {
+    node_of(
+        &format!("controller = \"pid\"\npath = \"circle\"\n{extra}"),
+        mode,
+    )
+}
+
+/// The planner of the `[mpc_planner]` section `body`.
+fn node_of(body: &str, mode: ClockMode) -> PlannerNode {
     let text = format!(
-        "[launch]\nprocesses = []\nseed = 1\n\n[bus]\nprefix = \"unused_\"\n\n\
-         [mpc_planner]\ncontroller = \"pid\"\npath = \"circle\"\n{extra}\n"
+        "[launch]\nprocesses = []\nseed = 1\n\n[bus]\nprefix = \"unused_\"\n\n[mpc_planner]\n{body}\n"
     );
     let mission = MissionFile::parse("mission.toml".into(), text).unwrap();
     let cfg = PlannerConfig::from_mission(&mission).unwrap();
@@ -167,4 +182,93 @@ fn a_plan_budget_not_shorter_than_the_period_is_refused_in_real_time_only() {
         ..ClockConfig::default()
     };
     assert!(PlannerNode::new(cfg, 1, &lockstep).is_ok());
+}
+
+/// A random 1-D latent model with a short history, saved in `dir`; its file hash.
+fn latent_model(dir: &Path) -> (PathBuf, u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let layout = HistoryLayout {
+        obs_history: 2,
+        action_history: 2,
+    };
+    let model = ProbabilisticEnsemble::new(
+        2,
+        layout.feature_dim() + 1,
+        vec![8],
+        3,
+        Activation::Silu,
+        || rng.random::<f32>() - 0.5,
+    )
+    .with_latent(1);
+    let file = ModelFile {
+        model,
+        history: layout,
+        meta: ModelMeta {
+            format_version: FORMAT_VERSION,
+            members: 0,
+            input_dim: 0,
+            hidden: vec![],
+            output_dim: 0,
+            activation: String::new(),
+            obs_history: 0,
+            action_history: 0,
+            latent_dims: 0,
+            latent_mode: "structured".into(),
+            tasks: vec![],
+            elites: vec![],
+            training: serde_json::json!({}),
+            dataset_hash: String::new(),
+            encoder_hidden: None,
+        },
+    };
+    let path = dir.join("model.safetensors");
+    file.save(&path).unwrap();
+    let hash = ModelFile::load_hashed(&path).unwrap().1;
+    (path, hash)
+}
+
+#[test]
+fn an_estimate_inferred_through_another_model_is_refused_and_the_planner_says_so() {
+    let tmp = harness::TempDir::new("planner_model_hash").unwrap();
+    let (model, hash) = latent_model(tmp.path());
+    let body = format!(
+        "controller = \"latent\"\npath = \"circle\"\nmodel = \"{}\"\npopulation = 8\nelites = 2\n\
+         iterations = 1\n",
+        model.display()
+    );
+    let mut node = node_of(&body, ClockMode::Lockstep);
+    let estimate = |model_hash: u64, k: u64| {
+        let mut e = LatentEstimate {
+            model_hash,
+            dims: 1,
+            ..Default::default()
+        };
+        e.header.step = k;
+        e
+    };
+    let tick_with = |node: &mut PlannerNode, k: u64, model_hash: u64| {
+        let inputs = PlannerInputs {
+            observation: Some(observation(k, k * PERIOD_NS, TrackState::Stable)),
+            latent: Some(estimate(model_hash, k)),
+        };
+        let mut out = PlannerOutputs::default();
+        let t = Tick {
+            k,
+            now_ns: k * PERIOD_NS,
+            clock: ClockMode::Lockstep,
+            period_ns: PERIOD_NS,
+        };
+        node.tick(&t, &inputs, &mut out).unwrap();
+        out.command.unwrap()
+    };
+    // The same model (and an estimate that names none): taken.
+    tick_with(&mut node, 0, hash);
+    tick_with(&mut node, 1, 0);
+    assert_eq!(node.status().unusable, 0);
+    assert!(!node.status().degraded);
+    // Another model's: refused, counted, and the planner degraded; it still commands.
+    let c = tick_with(&mut node, 2, hash ^ 1);
+    assert_eq!(c.source, CommandSource::Planner.to_wire());
+    assert_eq!(node.status().unusable, 1);
+    assert!(node.status().degraded);
 }

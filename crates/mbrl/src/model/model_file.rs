@@ -124,6 +124,14 @@ pub enum ModelFileError {
     },
 }
 
+/// The FNV-1a hash of a model file's bytes (never 0, which means "unknown" on the wire).
+pub fn content_hash(bytes: &[u8]) -> u64 {
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
+    h.max(1)
+}
+
 fn to_bytes(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
@@ -195,11 +203,17 @@ impl ModelFile {
 
     /// Reads and validates a model file.
     pub fn load(path: &Path) -> Result<Self, ModelFileError> {
+        Ok(Self::load_hashed(path)?.0)
+    }
+
+    /// [`ModelFile::load`], with the file's [`content_hash`] (what tells two processes
+    /// whether they load the same model).
+    pub fn load_hashed(path: &Path) -> Result<(Self, u64), ModelFileError> {
         let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_bytes(&bytes, path)
+        Ok((Self::from_bytes(&bytes, path)?, content_hash(&bytes)))
     }
 
     /// Parses a model file's bytes (`path` names it in errors).
