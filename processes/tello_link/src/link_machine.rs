@@ -186,9 +186,15 @@ impl LinkMachine {
     /// The state its health reports give.
     pub fn health(&self) -> ProcessState {
         match (self.phase, self.flight, self.link) {
-            (Phase::Begin | Phase::Handshake { .. } | Phase::Battery { .. }, _, _) => {
-                ProcessState::Starting
-            }
+            // Starting until airborne (a take-off is not watched as a hang).
+            (
+                Phase::Begin
+                | Phase::Handshake { .. }
+                | Phase::Battery { .. }
+                | Phase::TakingOff { .. },
+                _,
+                _,
+            ) => ProcessState::Starting,
             (_, _, LinkState::Lost) | (_, FlightState::Landing | FlightState::Landed, _) => {
                 ProcessState::Degraded
             }

@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use runtime::config::MissionFile;
-use shared_types::FlightState;
+use shared_types::{FlightState, ProcessState};
 use tello_link::{Action, Input, LinkConfig, LinkMachine, Start, HOVER};
 use tello_protocol::{Command, Event, Query, Reply, TelloState};
 
@@ -79,8 +79,10 @@ impl Script {
         self.up_to_ground(90);
         let sent = self.at(0.1).tick(None);
         assert!(sends(&sent, Command::Takeoff), "{sent:?}");
+        assert_eq!(self.m.health(), ProcessState::Starting, "taking off");
         self.at(3.0).answer(Command::Takeoff, Reply::Ok);
         assert_eq!(self.m.flight(), FlightState::Flying);
+        assert_eq!(self.m.health(), ProcessState::Running);
     }
 }
 
