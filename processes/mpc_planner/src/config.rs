@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::bail;
 use mbrl::inference::kernel::{Kernel, KERNEL_ENV};
 use mbrl::planning::controllers::{ControllerKind, PidGains};
-use mbrl::planning::paths::{circle, figure8, hover, sine, square, Path, DEFAULT_AREA};
+use mbrl::planning::paths::PathKind;
 use mbrl::planning::probe::ProbeConfig;
 use runtime::config::MissionFile;
 use serde::Deserialize;
@@ -16,9 +16,9 @@ use shared_types::MAX_HORIZON;
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
     /// `latent`, `known_latent`, `history`, `no_history` or `pid`.
-    pub controller: String,
+    pub controller: ControllerKind,
     /// `hover`, `square`, `circle`, `figure8` or `sine`.
-    pub path: String,
+    pub path: PathKind,
     /// Model file (model-based controllers), relative to the mission file.
     #[serde(default)]
     pub model: Option<PathBuf>,
@@ -107,24 +107,6 @@ impl PlannerConfig {
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
         let mut cfg: PlannerConfig = mission.section("mpc_planner")?;
         cfg.model = cfg.model.map(|m| mission.resolve(&m));
-        if ControllerKind::from_name(&cfg.controller).is_none() {
-            bail!(mission.invalid(
-                "mpc_planner.controller",
-                format!(
-                    "{:?}: one of latent, known_latent, history, no_history, pid",
-                    cfg.controller
-                )
-            ));
-        }
-        if path_named(&cfg.path, DEFAULT_AREA).is_none() {
-            bail!(mission.invalid(
-                "mpc_planner.path",
-                format!(
-                    "{:?}: one of hover, square, circle, figure8, sine",
-                    cfg.path
-                )
-            ));
-        }
         if !(cfg.blind_land_after_s.is_finite() && cfg.blind_land_after_s >= 0.0) {
             bail!(mission.invalid(
                 "mpc_planner.blind_land_after_s",
@@ -168,15 +150,4 @@ impl PlannerConfig {
             Err(e) => bail!("{KERNEL_ENV}={}: {e}", setting.unwrap_or_default()),
         }
     }
-}
-
-pub(crate) fn path_named(name: &str, area: f32) -> Option<Path> {
-    Some(match name {
-        "hover" => hover([0.5, 0.5, area]),
-        "square" => square(14, area),
-        "circle" => circle(50, area),
-        "figure8" => figure8(80, area),
-        "sine" => sine(60, area),
-        _ => return None,
-    })
 }

@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::normalise_obs;
 use mbrl::planning::controllers::{Controller, ControllerKind};
@@ -22,7 +22,7 @@ use shared_types::{
 };
 
 use crate::blind_watch::BlindWatch;
-use crate::config::{path_named, PlannerConfig};
+use crate::config::PlannerConfig;
 use crate::controller::controller;
 
 /// One tick's inputs.
@@ -70,7 +70,7 @@ impl PlannerNode {
     /// The node of `cfg` on `clock`, its random streams seeded from `seed` (the model, if any,
     /// loaded and packed for the inference kernel now).
     pub fn new(cfg: PlannerConfig, seed: u64, clock: &ClockConfig) -> anyhow::Result<Self> {
-        let kind = ControllerKind::from_name(&cfg.controller).context("mpc_planner.controller")?;
+        let kind = cfg.controller;
         let budget_ns = cfg.budget_ms * 1_000_000;
         // Lockstep plans run every iteration: a wall-clock budget would make runs irreproducible.
         let budget =
@@ -182,7 +182,7 @@ impl PlannerNode {
             (Some(f), _) => f,
             (None, Some(o)) => {
                 let f = self.follower.insert(WaypointFollower::new(
-                    path_named(&self.cfg.path, o[2]).context("path")?,
+                    self.cfg.path.path(o[2]),
                     self.cfg.start_tolerance,
                 ));
                 if self.cfg.rejoin {

@@ -272,3 +272,29 @@ fn an_estimate_inferred_through_another_model_is_refused_and_the_planner_says_so
     assert_eq!(node.status().unusable, 1);
     assert!(node.status().degraded);
 }
+
+#[test]
+fn an_unknown_controller_or_path_is_an_error_naming_the_key_and_the_choices() {
+    let error = |body: &str| {
+        let text = format!(
+            "[launch]\nprocesses = []\nseed = 1\n\n[bus]\nprefix = \"unused_\"\n\n[mpc_planner]\n{body}\n"
+        );
+        let mission = MissionFile::parse("mission.toml".into(), text).unwrap();
+        format!("{:#}", PlannerConfig::from_mission(&mission).err().unwrap())
+    };
+    let e = error("controller = \"lqr\"\npath = \"circle\"");
+    assert!(
+        e.contains("mpc_planner.controller") && e.contains("lqr"),
+        "{e}"
+    );
+    assert!(
+        e.contains("known_latent") && e.contains("no_history"),
+        "{e}"
+    );
+    let e = error("controller = \"pid\"\npath = \"spiral\"");
+    assert!(
+        e.contains("mpc_planner.path") && e.contains("spiral"),
+        "{e}"
+    );
+    assert!(e.contains("figure8"), "{e}");
+}

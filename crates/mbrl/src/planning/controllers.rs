@@ -18,8 +18,10 @@ use crate::planning::objective::PlanOutcome;
 use crate::planning::paths::Point;
 use crate::planning::probe::Probe;
 
-/// Which controller.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Which controller (in a mission file: `latent`, `known_latent`, `history`, `no_history`,
+/// `pid`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     /// PETS with the latent inferred online (the method).
     Latent,

@@ -18,6 +18,35 @@ pub struct Path {
     pub closed: bool,
 }
 
+/// The paths a mission names (`hover`, `square`, `circle`, `figure8`, `sine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    /// [`hover`] at the image's centre.
+    Hover,
+    /// [`square`], 14 points per side.
+    Square,
+    /// [`circle`], 50 points.
+    Circle,
+    /// [`figure8`], 80 points.
+    Figure8,
+    /// [`sine`], 60 points.
+    Sine,
+}
+
+impl PathKind {
+    /// The path at the blob area `area` (depth is held), with the experiments' point counts.
+    pub fn path(self, area: f32) -> Path {
+        match self {
+            PathKind::Hover => hover([0.5, 0.5, area]),
+            PathKind::Square => square(14, area),
+            PathKind::Circle => circle(50, area),
+            PathKind::Figure8 => figure8(80, area),
+            PathKind::Sine => sine(60, area),
+        }
+    }
+}
+
 /// Stay at one point.
 pub fn hover(at: Point) -> Path {
     Path {
