@@ -9,7 +9,7 @@ use latent_estimator::{
 };
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::HistoryLayout;
-use mbrl::model::model_file::{ModelFile, ModelMeta, FORMAT_VERSION};
+use mbrl::model::model_file::{ModelFile, ModelMeta};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -40,23 +40,7 @@ fn model(dir: &Path) -> PathBuf {
     let file = ModelFile {
         model,
         history: layout,
-        meta: ModelMeta {
-            format_version: FORMAT_VERSION,
-            members: 0,
-            input_dim: 0,
-            hidden: vec![],
-            output_dim: 0,
-            activation: String::new(),
-            obs_history: 0,
-            action_history: 0,
-            latent_dims: 0,
-            latent_mode: "structured".into(),
-            tasks: vec![],
-            elites: vec![],
-            training: serde_json::json!({}),
-            dataset_hash: String::new(),
-            encoder_hidden: None,
-        },
+        meta: ModelMeta::default(),
     };
     let path = dir.join("model.safetensors");
     file.save(&path).unwrap();

@@ -12,7 +12,7 @@ use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{transitions, HistoryLayout};
 use mbrl::model::latent::{LatentMode, LatentTraining};
-use mbrl::model::model_file::{ModelFile, ModelMeta, FORMAT_VERSION};
+use mbrl::model::model_file::{ModelFile, ModelMeta};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::{train, TrainConfig, TrainReport};
 use rand::{Rng, SeedableRng};
@@ -304,15 +304,6 @@ fn model_file(
     ModelFile {
         history: layout,
         meta: ModelMeta {
-            format_version: FORMAT_VERSION,
-            members: 0,
-            input_dim: 0,
-            hidden: Vec::new(),
-            output_dim: 0,
-            activation: String::new(),
-            obs_history: 0,
-            action_history: 0,
-            latent_dims: 0,
             latent_mode: match cli.latent {
                 Latent::Structured => "structured",
                 Latent::Unstructured => "unstructured",
@@ -325,7 +316,6 @@ fn model_file(
             } else {
                 Vec::new()
             },
-            elites: Vec::new(),
             training: serde_json::json!({
                 "datasets": cli.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
                 "transitions": data.rows(),
@@ -343,7 +333,7 @@ fn model_file(
                 "latents": latents,
             }),
             dataset_hash: format!("{hash:016x}"),
-            encoder_hidden: None,
+            ..Default::default()
         },
         model,
     }

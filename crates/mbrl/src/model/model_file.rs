@@ -65,6 +65,30 @@ pub struct ModelMeta {
     pub encoder_hidden: Option<Vec<usize>>,
 }
 
+impl Default for ModelMeta {
+    /// A description to fill in: this format's version, the shape fields left for
+    /// [`ModelFile::save`] to set from the model, no tasks, no training record.
+    fn default() -> Self {
+        Self {
+            format_version: FORMAT_VERSION,
+            members: 0,
+            input_dim: 0,
+            hidden: Vec::new(),
+            output_dim: 0,
+            activation: String::new(),
+            obs_history: 0,
+            action_history: 0,
+            latent_dims: 0,
+            latent_mode: "structured".into(),
+            tasks: Vec::new(),
+            elites: Vec::new(),
+            training: serde_json::Value::Null,
+            dataset_hash: String::new(),
+            encoder_hidden: None,
+        }
+    }
+}
+
 /// A model with what it needs to be used.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelFile {
