@@ -80,12 +80,6 @@ pub struct Dataset {
     pub hash: u64,
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
-
 /// Reads one dataset; every malformed message is an error naming the file, topic and step.
 pub fn read(path: &Path) -> Result<Dataset, DatasetError> {
     let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
@@ -140,7 +134,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
         episodes,
         label,
         name,
-        hash: fnv1a(bytes),
+        hash: mbrl::model::model_file::fnv1a(bytes),
     })
 }
 

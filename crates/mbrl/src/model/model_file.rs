@@ -148,12 +148,16 @@ pub enum ModelFileError {
     },
 }
 
-/// The FNV-1a hash of a model file's bytes (never 0, which means "unknown" on the wire).
-pub fn content_hash(bytes: &[u8]) -> u64 {
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+/// The 64-bit FNV-1a hash of `bytes` (model files, and training's datasets).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    });
-    h.max(1)
+    })
+}
+
+/// The hash of a model file's bytes: [`fnv1a`], never 0 (which means "unknown" on the wire).
+pub fn content_hash(bytes: &[u8]) -> u64 {
+    fnv1a(bytes).max(1)
 }
 
 fn to_bytes(v: &[f32]) -> Vec<u8> {
