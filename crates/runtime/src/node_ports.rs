@@ -170,11 +170,6 @@ impl<I: 'static> InputPort<I> {
     pub fn topic(&self) -> &TopicInfo {
         &self.info
     }
-
-    /// Its lockstep rule.
-    pub fn rule(&self) -> Lockstep {
-        self.lockstep
-    }
 }
 
 /// An output, its message type erased.

@@ -45,12 +45,7 @@ fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
     };
     let replayed = replay::rerun(&recording.tape, &mission)
         .with_context(|| format!("replaying {}", cli.log.display()))?;
-    let report = replay::Report::new(
-        recording.path.clone(),
-        recording.clock,
-        &recording.tape,
-        &replayed,
-    );
+    let report = replay::Report::new(&recording, &replayed);
     if let Some(out) = &cli.out {
         let whatif = replayed.whatif(&recording.tape);
         replay::write_whatif(&recording.path, out, &mission, &whatif)

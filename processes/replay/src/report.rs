@@ -5,9 +5,10 @@ use std::fmt;
 use std::path::PathBuf;
 
 use runtime::config::ClockMode;
-use runtime::replay::{compare, Comparison, Tape};
+use runtime::replay::{compare, Comparison};
 use shared_types::topics::{LATENT_ESTIMATE, VELOCITY_COMMAND};
 
+use crate::recording::Recording;
 use crate::rerun::Replayed;
 
 /// One replayed topic against the recording.
@@ -28,13 +29,17 @@ pub struct Report {
     pub log: PathBuf,
     /// The clock it was recorded on.
     pub clock: ClockMode,
+    /// Whether the log was finished (false: read up to its last flush, so the replay
+    /// covers only what it holds).
+    pub complete: bool,
     /// The compared topics: estimates, then commands.
     pub checks: Vec<Check>,
 }
 
 impl Report {
     /// Compares the replayed estimates and commands with `recorded`.
-    pub fn new(log: PathBuf, clock: ClockMode, recorded: &Tape, replayed: &Replayed) -> Self {
+    pub fn new(recording: &Recording, replayed: &Replayed) -> Self {
+        let recorded = &recording.tape;
         let mut checks = Vec::new();
         let nodes = [
             (
@@ -53,7 +58,12 @@ impl Report {
                 });
             }
         }
-        Self { log, clock, checks }
+        Self {
+            log: recording.path.clone(),
+            clock: recording.clock,
+            complete: recording.complete,
+            checks,
+        }
     }
 
     /// Whether every compared topic is identical.
@@ -91,6 +101,7 @@ impl Report {
         serde_json::json!({
             "log": self.log.display().to_string(),
             "clock": clock_name(self.clock),
+            "complete": self.complete,
             "identical": self.identical(),
             "first_differing_step": self.first_difference()
                 .and_then(|c| c.comparison.first.as_ref().map(|d| d.step)),
@@ -119,6 +130,13 @@ impl fmt::Display for Report {
                 f,
                 "  recorded in real time: its ticks saw what had arrived and its budgets cut \
                  plans short, so the replay (as lockstep runs it) is not expected to match"
+            )?;
+        }
+        if !self.complete {
+            writeln!(
+                f,
+                "  the log was not finished (read up to its last flush): the replay covers \
+                 what it holds"
             )?;
         }
         for c in &self.checks {

@@ -154,6 +154,7 @@ fn a_lockstep_flight_replays_bit_for_bit_and_a_changed_plan_is_found_at_its_firs
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(report["identical"], true, "{report}");
+    assert_eq!(report["complete"], true, "a finished log: {report}");
     for node in ["latent_estimator", "mpc_planner"] {
         let c = check(&report, node);
         assert_eq!(
