@@ -15,5 +15,5 @@ cd "$root"
 config=config/sim_rig.toml
 echo "chaos.sh: building (cargo build --release)..." >&2
 cargo build --release --workspace --bins --quiet
-scripts/ensure_model.sh "$root/models/latent.safetensors" "$config" target/release
+target/release/launch model --config "$config" >/dev/null
 exec target/release/chaos --config "$config" --work-dir target/chaos "$@"

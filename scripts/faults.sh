@@ -11,7 +11,7 @@ cd "$root"
 config=config/sim_rig.toml
 echo "faults.sh: building (cargo build --release)..." >&2
 cargo build --release --workspace --bins --quiet
-scripts/ensure_model.sh "$root/models/latent.safetensors" "$config" target/release
+target/release/launch model --config "$config" >/dev/null
 out=()
 [ "$#" -eq 0 ] && out=(--out results/faults.md)
 target/release/fault_matrix --config "$config" --work-dir target/faults "${out[@]}" "$@"

@@ -15,7 +15,7 @@ cd "$root" # the report names the model relative to the checkout
 mkdir -p results
 sweep() { # rig config model
     local rig=$1 config=$2 model=$3 heldout="data/heldout-$1"
-    "$root/scripts/ensure_model.sh" "$model" "$config" "$bin" >&2
+    "$bin/launch" model --config "$config" >/dev/null
     if [ ! -f "$heldout/collect-18cm-seed2.mcap" ] || [ ! -f "$heldout/collect-30cm-seed2.mcap" ]; then
         "$bin/sim_world" --config "$config" collect --out-dir "$heldout" --seed 2 --episodes 8 --force --quiet >&2
     fi

@@ -50,16 +50,8 @@ cargo build --release --workspace --bins --quiet
 work="$root/target/preset_budget"
 rm -rf "$work"
 mkdir -p "$work"
-# The mission's model (trained on first use, as launch.sh does).
-model=$(python3 - "$config" <<'PY'
-import os, re, sys
-text = open(sys.argv[1]).read()
-sec = text.split("[mpc_planner]", 1)[1]
-m = re.search(r'^model\s*=\s*"([^"]+)"', sec, re.M)
-print(os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(sys.argv[1])), m.group(1))))
-PY
-)
-scripts/ensure_model.sh "$model" "$config" target/release
+# The mission's model (trained on first use, as a run does).
+target/release/launch model --config "$config" >/dev/null
 for k in $kernels; do
     for p in $presets; do
       for seed in $seeds; do
@@ -75,7 +67,7 @@ text = open(src).read()
 # Paths in the mission are relative to it: make them absolute for the copy.
 def absolute(m):
     return f'{m.group(1)}"{os.path.normpath(os.path.join(here, m.group(2)))}"'
-text = re.sub(r'^((?:model|iceoryx2_config)\s*=\s*)"([^"]+)"', absolute, text, flags=re.M)
+text = re.sub(r'^((?:path|iceoryx2_config)\s*=\s*)"([^"]+(?:\.safetensors|\.toml))"', absolute, text, flags=re.M)
 text = re.sub(r'^(dir\s*=\s*)"([^"]+)"', lambda m: f'{m.group(1)}"{logs}"', text, flags=re.M)
 text = re.sub(r'^(seed\s*=\s*)\d+', lambda m: f"{m.group(1)}{seed}", text, count=1, flags=re.M)
 head, sec = text.split("[mpc_planner]", 1)

@@ -469,7 +469,7 @@ pub fn run(plan: &Plan) -> Result<Report, HarnessError> {
         for &fs in &plan.flight_seeds {
             for (ms, model) in &models {
                 let name = format!("history-m{ms}-{path}-{string}-s{fs}");
-                let extra = format!("[mpc_planner]\nmodel = {}\n", toml_path(model));
+                let extra = format!("[model]\npath = {}\n", toml_path(model));
                 let patch = cell_patch("history", path, string, fs, &extra);
                 runs.push(Run {
                     controller: "history",
@@ -503,7 +503,7 @@ pub fn run(plan: &Plan) -> Result<Report, HarnessError> {
             .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
             .collect();
         let name = format!("budget-{slug}-m{ms}-circle-30cm-s{fs}");
-        let extra = format!("[mpc_planner]\nmodel = {}\n{off}", toml_path(model));
+        let extra = format!("[model]\npath = {}\n{off}", toml_path(model));
         let patch = cell_patch("history", "circle", "30cm", fs, &extra);
         budget.push(((*what).to_owned(), flight(plan, &name, "circle", &patch)?));
     }

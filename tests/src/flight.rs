@@ -1,14 +1,17 @@
 //! One lockstep flight of a mission's process set, for the experiment drivers
 //! ([`crate::calibrate`]): the mission derived with a patch, the processes spawned on their
-//! own prefix, the flight flown to its end, everything stopped as `launch.sh` stops it, and
+//! own prefix, the flight flown to its end, everything stopped as the launcher stops it (its
+//! supervisor), and
 //! `analyze --json` of the log.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use launch::process_set::ProcessSet;
+use launch::supervise::{supervise, End, Until};
 
 use crate::mission_patch::{toml_path, write_patched};
-use crate::process_set::ProcessSet;
 use crate::{DomainGuard, HarnessError};
 
 fn err(what: &str, e: impl std::fmt::Display) -> HarnessError {
@@ -49,26 +52,6 @@ pub struct Flown {
 /// machine (two flights at once, the estimator niced) can starve a process for seconds.
 pub const LOCKSTEP_TIMEOUT_S: f64 = 30.0;
 
-/// Waits until the set's logger has subscribed to every topic (its log file appears,
-/// renamed from `.part`, as `launch.sh` waits for it): a lockstep flight can be over
-/// before a loaded machine has started the logger, and a fixed sleep then loses the log.
-fn wait_for_logger(set: &mut ProcessSet, dir: &Path) -> Result<(), HarnessError> {
-    let log = set.logs.last().cloned().unwrap_or_default();
-    let started = Instant::now();
-    while !std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
-        set.reap();
-        if set.live("logger").is_none() || started.elapsed() > Duration::from_secs(30) {
-            return Err(HarnessError(format!(
-                "{}: the logger did not open {} (see logger-0.stderr there)",
-                dir.display(),
-                log.display()
-            )));
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    Ok(())
-}
-
 /// Flies `mission` with `patch` merged over it in lockstep for `sim_s` seconds, its files
 /// (mission, log, stderr) in `dir`; fails naming the process that did not exit cleanly.
 pub fn fly_lockstep(
@@ -87,43 +70,32 @@ pub fn fly_lockstep(
         domain.prefix(),
         toml_path(dir),
     );
-    let processes = write_patched(mission, &patch, &derived)?;
+    write_patched(mission, &patch, &derived)?;
+    let launch = runtime::config::MissionFile::load(&derived)
+        .and_then(|m| m.launch())
+        .map_err(|e| err("the derived mission", e))?;
     let mut set = ProcessSet::new(&derived, domain.prefix(), dir, bin, &[]);
-    for p in &processes {
-        set.spawn(p).map_err(|e| err(p, e))?;
-        if p == "logger" {
-            wait_for_logger(&mut set, dir)?;
-        }
-    }
-    let started = Instant::now();
+    // As the launcher runs it: the flight ends when the simulator ends it; a limit in case
+    // it never does.
     let limit = Duration::from_secs_f64(sim_s * 4.0 + 60.0);
-    let order: Vec<&str> = processes.iter().rev().map(String::as_str).collect();
-    while set.live("sim_world").is_some() {
-        std::thread::sleep(Duration::from_millis(20));
-        set.reap();
-        if started.elapsed() > limit {
-            set.stop(&order);
-            return Err(HarnessError(format!(
-                "{}: sim_world did not finish its {sim_s} s flight in {limit:?}",
-                dir.display()
-            )));
-        }
-    }
-    let stopped = set.stop(&order);
-    let failed: Vec<String> = set
-        .procs
-        .iter()
-        .filter_map(|p| {
-            let (_, how) = p.exited.as_ref()?;
-            (!how.contains("exit status: 0")).then(|| format!("{} ({how})", p.name))
-        })
-        .collect();
+    let until = Until {
+        deadline: Some(limit),
+        shutdown: runtime::Shutdown::manual(),
+    };
+    let run = supervise(&mut set, &launch, &until, &mut |_| {})
+        .map_err(|e| err(&dir.display().to_string(), e))?;
     let _ = runtime::close_domain(&runtime::BusConfig::with_prefix(domain.prefix()));
-    if !stopped || !failed.is_empty() {
+    if run.end == End::Deadline {
+        return Err(HarnessError(format!(
+            "{}: sim_world did not finish its {sim_s} s flight in {limit:?}",
+            dir.display()
+        )));
+    }
+    if !run.clean() {
         return Err(HarnessError(format!(
             "{}: not a clean flight: {}; see the .stderr files there",
             dir.display(),
-            failed.join(", ")
+            run.failures.join(", ")
         )));
     }
     let log = set

@@ -153,12 +153,13 @@ impl Variant {
             Variant::PriorMean => ("known_latent", String::new()),
             Variant::History => ("history", String::new()),
         };
-        let mut s = format!("[mpc_planner]\ncontroller = \"{controller}\"\nmodel = {m}\n");
+        let mut s =
+            format!("[model]\npath = {m}\n\n[mpc_planner]\ncontroller = \"{controller}\"\n");
         if self == Variant::PriorMean {
             s += "known_latent = [0.0, 0.0]\n";
         }
         let processes = if controller == "latent" {
-            s += &format!("\n[latent_estimator]\nmodel = {m}\n");
+            s += "\n[latent_estimator]\n";
             if self == Variant::ShortSettle {
                 s += SHORT_SETTLE;
             }
@@ -462,7 +463,7 @@ mod tests {
             Some(3.0)
         );
         assert_eq!(
-            probing["latent_estimator"]["model"].as_str(),
+            probing["model"]["path"].as_str(),
             Some("/m/latent.safetensors")
         );
         assert!(t(Variant::Inferred)["mpc_planner"].get("probe").is_none());

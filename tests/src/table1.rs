@@ -410,11 +410,7 @@ pub fn patch(plan: &Plan, job: &Job, model: Option<&Path>) -> String {
         job.flight_seed, job.cell.path
     );
     if let Some(m) = model {
-        s += &format!(
-            "model = {}\n\n[latent_estimator]\nmodel = {}\n",
-            toml_path(m),
-            toml_path(m)
-        );
+        s += &format!("\n[model]\npath = {}\n\n[latent_estimator]\n", toml_path(m));
         if c == Controller::Encoder {
             s += "method = \"encoder\"\n";
         }
@@ -704,7 +700,7 @@ mod tests {
             .parse()
             .unwrap();
         assert_eq!(latent["launch"]["processes"].as_array().unwrap().len(), 4);
-        assert_eq!(latent["latent_estimator"]["model"].as_str(), Some("/m"));
+        assert_eq!(latent["model"]["path"].as_str(), Some("/m"));
         let enc: toml::Table = patch(&p, &job(Controller::Encoder), Some(Path::new("/e")))
             .parse()
             .unwrap();
@@ -713,7 +709,7 @@ mod tests {
         assert_eq!(enc["launch"]["processes"].as_array().unwrap().len(), 4);
         let pid: toml::Table = patch(&p, &job(Controller::Pid), None).parse().unwrap();
         assert_eq!(pid["mpc_planner"]["pid"]["kp"][0].as_float(), Some(8.0));
-        assert!(pid["mpc_planner"].get("model").is_none());
+        assert!(pid.get("model").is_none());
     }
 
     #[test]

@@ -16,8 +16,8 @@ fn two_minutes_of_random_faults_break_no_invariant() {
     write_patched(
         &workspace_root().join("config/sim_rig.toml"),
         &format!(
-            "[latent_estimator]\nmodel = \"{m}\"\n\n\
-             [mpc_planner]\nmodel = \"{m}\"\npopulation = 100\nelites = 10\niterations = 3\n",
+            "[model]\npath = \"{m}\"\n\n\
+             [mpc_planner]\npopulation = 100\nelites = 10\niterations = 3\n",
             m = model.display()
         ),
         &base,

@@ -317,7 +317,7 @@ impl UnderLaunch {
     fn assert_restarted_once(&self) {
         assert!(
             self.stderr
-                .contains("tello_link died with status 137 (restarted with --take-over)"),
+                .contains("tello_link died (signal: 9 (SIGKILL)); restarting it with --take-over"),
             "{}",
             self.context
         );

@@ -166,7 +166,10 @@ fn launch_exits_non_zero_when_a_process_fails_and_still_keeps_the_log() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{stdout}\n{stderr}");
     assert!(stderr.contains("bus_probe.duration_s"), "{stderr}");
-    assert!(stderr.contains("bus_probe (pid"), "{stderr}");
+    assert!(
+        stderr.contains("failed: bus_probe (exit status: 1)"),
+        "{stderr}"
+    );
     let summary = flight_log::read_log(&log_path(&stdout), |_| {}).unwrap();
     assert!(summary.complete);
     assert!(harness::wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
@@ -176,12 +179,14 @@ fn launch_exits_non_zero_when_a_process_fails_and_still_keeps_the_log() {
 fn launch_rejects_a_missing_config_and_unknown_flags() {
     let out = Command::new(workspace_root().join("scripts/launch.sh"))
         .args(["--config", "/nonexistent/mission.toml", "--no-build"])
+        .env("LF_BIN_DIR", bin_dir())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/mission.toml"));
     let out = Command::new(workspace_root().join("scripts/launch.sh"))
         .args(["--frobnicate"])
+        .env("LF_BIN_DIR", bin_dir())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -38,13 +38,14 @@ duration_s = {seconds}
 start_pos_m = [0.45, 0.0, 1.35]
 {world}
 
+[model]
+path = "{model}"
+
 [latent_estimator]
-model = "{model}"
 
 [mpc_planner]
 controller = "latent"
 path = "circle"
-model = "{model}"
 population = 100
 elites = 10
 iterations = 3

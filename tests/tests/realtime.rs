@@ -257,7 +257,7 @@ path = "circle"
     // within 2 s of its SIGINT, and every one exits 0 (the status above).
     let stops: Vec<(&str, u64)> = rest
         .iter()
-        .filter_map(|l| l.strip_prefix("launch.sh: stopped "))
+        .filter_map(|l| l.strip_prefix("launch: stopped "))
         .filter_map(|l| {
             let (name, ms) = l.split_once(" in ")?;
             Some((name, ms.strip_suffix(" ms")?.parse().ok()?))

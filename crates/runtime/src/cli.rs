@@ -11,11 +11,11 @@ pub struct ProcessArgs {
     /// Mission file.
     #[arg(long, default_value = "config/default.toml")]
     pub config: PathBuf,
-    /// iceoryx2 prefix of this run, replacing `[bus] prefix` (launch.sh gives every run its
+    /// iceoryx2 prefix of this run, replacing `[bus] prefix` (the launcher gives every run its
     /// own; tests give every test its own).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// Clock mode, replacing `[clock] mode` (launch.sh's `--lockstep`).
+    /// Clock mode, replacing `[clock] mode` (the launcher's `--lockstep`).
     #[arg(long, value_enum)]
     pub clock: Option<crate::config::ClockMode>,
 }

@@ -1,6 +1,7 @@
 //! Typed configuration from a mission TOML file: one `[section]` per concern, each parsed
 //! into a serde struct that rejects unknown keys, with errors naming the file and the key.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
@@ -8,20 +9,11 @@ use serde::Deserialize;
 
 use crate::bus::BusConfig;
 
-/// Every top-level section a mission file may have; anything else is a typo.
-pub const MISSION_SECTIONS: &[&str] = &[
-    "bus",
-    "clock",
-    "launch",
-    "logger",
-    "bus_probe",
-    "sim_world",
-    "camera_tracker",
-    "tello_link",
-    "latent_estimator",
-    "mpc_planner",
-    "watchdog",
-];
+/// The sections of a mission file that are not a process's own: the run as a whole. Every
+/// other section is named for the process that reads it (`[mpc_planner]`), so adding a
+/// process adds no name here; the launcher checks each against the processes it can start
+/// ([`MissionFile::check_sections`]).
+pub const RUN_SECTIONS: &[&str] = &["bus", "clock", "launch", "model"];
 
 /// Loading or validating configuration failed.
 #[derive(Debug, thiserror::Error)]
@@ -43,8 +35,10 @@ pub enum ConfigError {
         /// The parser's message, with line and column.
         message: String,
     },
-    /// A top-level section no process knows.
-    #[error("config {path}: unknown section [{section}] (known: {known})")]
+    /// A top-level section that is neither a run section nor a process's.
+    #[error(
+        "config {path}: unknown section [{section}]: no process of that name (known: {known})"
+    )]
     UnknownSection {
         /// The file.
         path: PathBuf,
@@ -124,17 +118,98 @@ impl Default for ClockConfig {
     }
 }
 
-/// The `[launch]` section: the run as a whole (read by scripts/launch.sh and the logger).
+/// The `[launch]` section: the run as a whole (read by the launcher and the logger).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LaunchConfig {
-    /// Processes to start, in order.
+    /// Processes to start, in order (the logger first, so it sees everything).
     pub processes: Vec<String>,
     /// Seed of every random stream of the run.
     pub seed: u64,
     /// Seconds until the run is stopped; until a process ends it when absent.
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// What the launcher does when a process dies during the run, per process; a process
+    /// not named here ends the run ([`Restart::Never`]).
+    #[serde(default)]
+    pub restart: BTreeMap<String, Restart>,
+    /// Restarts a run allows in all (each death still fails the run).
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    /// The order in which the processes are stopped at the end of the run; default: the
+    /// reverse of `processes` (the link lands while the drone is still there; the logger,
+    /// started first, stops last and hears everyone's last words).
+    #[serde(default)]
+    pub stop: Option<Vec<String>>,
+}
+
+fn default_max_restarts() -> u32 {
+    3
+}
+
+/// How a process that died during a run is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Restart {
+    /// Not restarted: the run ends.
+    Never,
+    /// Started as it first was.
+    Fresh,
+    /// With `--take-over`: take over an airborne drone, never take off (tello_link).
+    TakeOver,
+    /// With `--rejoin`: join the path where the payload is, not at its start (mpc_planner).
+    Rejoin,
+}
+
+impl Restart {
+    /// The flags the restarted process gets after its usual ones.
+    pub fn args(self) -> &'static [&'static str] {
+        match self {
+            Restart::Never | Restart::Fresh => &[],
+            Restart::TakeOver => &["--take-over"],
+            Restart::Rejoin => &["--rejoin"],
+        }
+    }
+}
+
+impl LaunchConfig {
+    /// How `process` is restarted.
+    pub fn restart_of(&self, process: &str) -> Restart {
+        self.restart.get(process).copied().unwrap_or(Restart::Never)
+    }
+
+    /// The stop order: `stop`, or the processes in reverse.
+    pub fn stop_order(&self) -> Vec<String> {
+        match &self.stop {
+            Some(order) => order.clone(),
+            None => self.processes.iter().rev().cloned().collect(),
+        }
+    }
+}
+
+/// The `[model]` section: the one learned model of a mission, which the latent estimator and
+/// a model-based planner both load (each estimate carries the file's hash; the planner
+/// refuses one inferred through another model).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// The model file, relative to the mission file.
+    pub path: PathBuf,
+    /// When the file is absent, the launcher trains it (`train`: data collected by
+    /// `sim_world collect` on this mission's rig, once) or refuses to start (`require`).
+    #[serde(default)]
+    pub missing: MissingModel,
+}
+
+/// What the launcher does when the mission's model file does not exist.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingModel {
+    /// Collect data in the simulator on the mission's rig and train it (once, cached).
+    #[default]
+    Train,
+    /// Refuse to start (a model that must come from elsewhere, e.g. real-rig data).
+    Require,
 }
 
 /// Deep-merges `patch` into `base`: tables merge, arrays of tables are appended to,
@@ -164,7 +239,7 @@ pub struct MissionFile {
 }
 
 impl MissionFile {
-    /// Reads and parses `path`, rejecting unknown top-level sections.
+    /// Reads and parses `path`.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref().to_path_buf();
         let text = std::fs::read_to_string(&path).map_err(|source| ConfigError::Read {
@@ -180,16 +255,25 @@ impl MissionFile {
             path: path.clone(),
             message: e.to_string().trim_end().to_owned(),
         })?;
-        for section in table.keys() {
-            if !MISSION_SECTIONS.contains(&section.as_str()) {
-                return Err(ConfigError::UnknownSection {
-                    path,
+        Ok(Self { path, text, table })
+    }
+
+    /// Rejects a top-level section that is neither a [`RUN_SECTIONS`] one nor named for one
+    /// of `processes` (a typo such as `[mpc_planer]` would otherwise be ignored).
+    pub fn check_sections(&self, processes: &[String]) -> Result<(), ConfigError> {
+        let known = |s: &str| RUN_SECTIONS.contains(&s) || processes.iter().any(|p| p == s);
+        match self.table.keys().find(|s| !known(s)) {
+            None => Ok(()),
+            Some(section) => {
+                let mut names: Vec<&str> = RUN_SECTIONS.to_vec();
+                names.extend(processes.iter().map(String::as_str));
+                Err(ConfigError::UnknownSection {
+                    path: self.path.clone(),
                     section: section.clone(),
-                    known: MISSION_SECTIONS.join(", "),
-                });
+                    known: names.join(", "),
+                })
             }
         }
-        Ok(Self { path, text, table })
     }
 
     /// The file's path.
@@ -278,7 +362,52 @@ impl MissionFile {
 
     /// The `[launch]` section.
     pub fn launch(&self) -> Result<LaunchConfig, ConfigError> {
-        self.section("launch")
+        // (`restart` may name a process this set leaves out — a mission patched to fly
+        // without the link — so its names are the launcher's to check, against the
+        // processes there are.)
+        let launch: LaunchConfig = self.section("launch")?;
+        if let Some(order) = &launch.stop {
+            let mut a = order.clone();
+            let mut b = launch.processes.clone();
+            a.sort();
+            b.sort();
+            if a != b {
+                return Err(self.invalid(
+                    "launch.stop",
+                    "must name each process of `launch.processes` once",
+                ));
+            }
+        }
+        Ok(launch)
+    }
+
+    /// The `[model]` section, its path resolved against the file's directory.
+    pub fn model(&self) -> Result<ModelConfig, ConfigError> {
+        let mut model: ModelConfig = self.section("model")?;
+        model.path = self.resolve(&model.path);
+        Ok(model)
+    }
+
+    /// The `[model]` section if the mission has one.
+    pub fn model_if_any(&self) -> Result<Option<ModelConfig>, ConfigError> {
+        match self.table.contains_key("model") {
+            true => self.model().map(Some),
+            false => Ok(None),
+        }
+    }
+
+    /// An error if section `section` still has `key`, which moved to `to`: an old mission
+    /// file gets told where, not just "unknown field".
+    pub fn refuse_moved(&self, section: &str, key: &str, to: &str) -> Result<(), ConfigError> {
+        let has = self
+            .table
+            .get(section)
+            .and_then(toml::Value::as_table)
+            .is_some_and(|t| t.contains_key(key));
+        match has {
+            true => Err(self.invalid(&format!("{section}.{key}"), format!("moved to {to}"))),
+            false => Ok(()),
+        }
     }
 
     /// An [`ConfigError::Invalid`] for `key` of this file, for checks serde cannot express.

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use runtime::config::{ClockMode, ConfigError, MissionFile};
+use runtime::config::{ClockMode, ConfigError, MissingModel, MissionFile, Restart};
 use serde::Deserialize;
 
 #[derive(Debug, Deserialize, PartialEq)]
@@ -133,8 +133,9 @@ fn out_of_range_values_are_rejected_by_validation() {
 
 #[test]
 fn an_unknown_section_is_rejected() {
-    let err = mission(&format!("{GOOD}\n[loger]\ndir = \"x\"\n")).unwrap_err();
-    match err {
+    let m = mission(&format!("{GOOD}\n[loger]\ndir = \"x\"\n")).unwrap();
+    let processes = ["logger".to_owned(), "sim_world".to_owned()];
+    match m.check_sections(&processes).unwrap_err() {
         ConfigError::UnknownSection {
             path,
             section,
@@ -142,10 +143,55 @@ fn an_unknown_section_is_rejected() {
         } => {
             assert_eq!(path, PathBuf::from("/cfg/mission.toml"));
             assert_eq!(section, "loger");
-            assert!(known.contains("logger"));
+            assert!(
+                known.contains("logger") && known.contains("model"),
+                "{known}"
+            );
         }
         other => panic!("{other:?}"),
     }
+    // A process's own section, and the run's, are known.
+    assert!(mission(GOOD).unwrap().check_sections(&processes).is_ok());
+}
+
+#[test]
+fn launch_and_model_sections_are_typed_and_checked() {
+    let launch = "[launch]\nprocesses = [\"logger\", \"tello_link\", \"mpc_planner\"]\nseed = 1\n";
+    let m = mission(&format!(
+        "{GOOD}{launch}restart = {{ tello_link = \"take_over\" }}\n\n[model]\npath = \"m.safetensors\"\n"
+    ))
+    .unwrap();
+    let l = m.launch().unwrap();
+    assert_eq!(l.restart_of("tello_link"), Restart::TakeOver);
+    assert_eq!(l.restart_of("tello_link").args(), ["--take-over"]);
+    assert_eq!(l.restart_of("mpc_planner"), Restart::Never);
+    assert_eq!(l.stop_order(), ["mpc_planner", "tello_link", "logger"]);
+    assert_eq!(l.max_restarts, 3);
+    let model = m.model().unwrap();
+    assert_eq!(model.path, PathBuf::from("/cfg/m.safetensors"));
+    assert_eq!(model.missing, MissingModel::Train);
+
+    for (patch, key) in [
+        (
+            "restart = { tello_link = \"takeover\" }",
+            "launch.restart.tello_link",
+        ),
+        ("stop = [\"logger\", \"tello_link\"]", "launch.stop"),
+    ] {
+        let m = mission(&format!("{GOOD}{launch}{patch}\n")).unwrap();
+        let (_, k, msg) = invalid_key(m.launch().unwrap_err());
+        assert_eq!(k, key, "{msg}");
+    }
+    let old = mission(&format!("{GOOD}[mpc_planner]\nmodel = \"m\"\n")).unwrap();
+    let (_, k, msg) = invalid_key(
+        old.refuse_moved("mpc_planner", "model", "[model] path")
+            .unwrap_err(),
+    );
+    assert_eq!(
+        (k.as_str(), msg.as_str()),
+        ("mpc_planner.model", "moved to [model] path")
+    );
+    assert!(mission(GOOD).unwrap().model_if_any().unwrap().is_none());
 }
 
 #[test]
@@ -197,7 +243,17 @@ fn mutated_mission_files_are_errors_naming_the_file_or_missions_never_panic() {
     let (mut ok, mut refused) = (0, 0);
     for input in harness::mutate::inputs(&text, 3_000, 9) {
         let text = String::from_utf8_lossy(&input).into_owned();
-        match MissionFile::parse(PathBuf::from("mutated.toml"), text) {
+        let known = [
+            "logger",
+            "bus_probe",
+            "sim_world",
+            "latent_estimator",
+            "mpc_planner",
+        ]
+        .map(str::to_owned);
+        let parsed = MissionFile::parse(PathBuf::from("mutated.toml"), text)
+            .and_then(|m| m.check_sections(&known).map(|()| m));
+        match parsed {
             Ok(m) => {
                 ok += 1;
                 // Typed sections of a parsed file: a value or an error naming the file.
@@ -205,6 +261,7 @@ fn mutated_mission_files_are_errors_naming_the_file_or_missions_never_panic() {
                     m.clock().map(|_| ()),
                     m.bus().map(|_| ()),
                     m.launch().map(|_| ()),
+                    m.model_if_any().map(|_| ()),
                 ] {
                     if let Err(e) = r {
                         assert!(e.to_string().contains("mutated.toml"), "{e}");

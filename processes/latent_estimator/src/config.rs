@@ -11,7 +11,8 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimatorConfig {
-    /// Model file, relative to the mission file.
+    /// The model file: the mission's `[model] path` (not a key of this section).
+    #[serde(skip)]
     pub model: PathBuf,
     /// Transitions kept: every one since the task change, up to this many (oldest dropped).
     #[serde(default = "default_window")]
@@ -97,10 +98,11 @@ fn default_settle_ticks() -> u64 {
 }
 
 impl EstimatorConfig {
-    /// Reads `[latent_estimator]`; `model` is resolved against the mission file.
+    /// Reads `[latent_estimator]`, and the model from `[model]`.
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        mission.refuse_moved("latent_estimator", "model", "[model] path")?;
         let mut cfg: EstimatorConfig = mission.section("latent_estimator")?;
-        cfg.model = mission.resolve(&cfg.model);
+        cfg.model = mission.model()?.path;
         if cfg.window < 2 {
             bail!(mission.invalid("latent_estimator", "window ≥ 2 is required"));
         }

@@ -50,7 +50,7 @@ fn model(dir: &Path) -> PathBuf {
 fn estimator(dir: &Path) -> EstimatorNode {
     let text = format!(
         "[launch]\nprocesses = []\nseed = 1\n\n[bus]\nprefix = \"unused_\"\n\n\
-         [latent_estimator]\nmodel = \"{}\"\nsteps_per_tick = 2\nbatch = 4\nsettle_ticks = 2\n",
+         [model]\npath = \"{}\"\n\n[latent_estimator]\nsteps_per_tick = 2\nbatch = 4\nsettle_ticks = 2\n",
         model(dir).display()
     );
     let mission = MissionFile::parse(dir.join("mission.toml"), text).unwrap();

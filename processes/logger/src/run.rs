@@ -111,7 +111,7 @@ pub fn run(
             .with_context(|| format!("creating log directory {}", dir.display()))?;
     }
     // The file is written under a temporary name until every topic is subscribed, then
-    // renamed: whoever waits for the log file to appear (launch.sh) then knows the logger
+    // renamed: whoever waits for the log file to appear (the launcher) then knows the logger
     // hears everything (a topic without history loses what is sent before it subscribes).
     let mut part = output.as_os_str().to_owned();
     part.push(".part");

@@ -19,8 +19,9 @@ pub struct PlannerConfig {
     pub controller: ControllerKind,
     /// `hover`, `square`, `circle`, `figure8` or `sine`.
     pub path: PathKind,
-    /// Model file (model-based controllers), relative to the mission file.
-    #[serde(default)]
+    /// The model file (model-based controllers): the mission's `[model] path`, if it has
+    /// one (not a key of this section).
+    #[serde(skip)]
     pub model: Option<PathBuf>,
     /// The true latent, for `known_latent`.
     #[serde(default)]
@@ -105,8 +106,9 @@ fn d_kernel() -> String {
 impl PlannerConfig {
     /// Reads and checks `[mpc_planner]`.
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        mission.refuse_moved("mpc_planner", "model", "[model] path")?;
         let mut cfg: PlannerConfig = mission.section("mpc_planner")?;
-        cfg.model = cfg.model.map(|m| mission.resolve(&m));
+        cfg.model = mission.model_if_any()?.map(|m| m.path);
         if !(cfg.blind_land_after_s.is_finite() && cfg.blind_land_after_s >= 0.0) {
             bail!(mission.invalid(
                 "mpc_planner.blind_land_after_s",

@@ -30,7 +30,7 @@ pub(crate) fn controller(
     let path = cfg
         .model
         .as_ref()
-        .context("mpc_planner.model: a model-based controller needs a model file")?;
+        .context("a model-based controller needs the mission's [model] section (its path)")?;
     let (file, hash) = ModelFile::load_hashed(path)
         .with_context(|| format!("loading the model {}", path.display()))?;
     let wants_latent = matches!(kind, ControllerKind::Latent | ControllerKind::KnownLatent);

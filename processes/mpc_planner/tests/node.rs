@@ -216,8 +216,8 @@ fn an_estimate_inferred_through_another_model_is_refused_and_the_planner_says_so
     let tmp = harness::TempDir::new("planner_model_hash").unwrap();
     let (model, hash) = latent_model(tmp.path());
     let body = format!(
-        "controller = \"latent\"\npath = \"circle\"\nmodel = \"{}\"\npopulation = 8\nelites = 2\n\
-         iterations = 1\n",
+        "controller = \"latent\"\npath = \"circle\"\npopulation = 8\nelites = 2\n\
+         iterations = 1\n\n[model]\npath = \"{}\"\n",
         model.display()
     );
     let mut node = node_of(&body, ClockMode::Lockstep);
@@ -281,4 +281,10 @@ fn an_unknown_controller_or_path_is_an_error_naming_the_key_and_the_choices() {
         "{e}"
     );
     assert!(e.contains("figure8"), "{e}");
+    // The model moved to the mission's one [model] section: an old file is told where.
+    let e = error("controller = \"pid\"\npath = \"circle\"\nmodel = \"m.safetensors\"");
+    assert!(
+        e.contains("mpc_planner.model") && e.contains("moved to [model] path"),
+        "{e}"
+    );
 }

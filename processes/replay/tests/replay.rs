@@ -39,14 +39,15 @@ latent = [-1.0]
 [sim_world.world]
 start_pos_m = [0.45, 0.0, 1.35]
 
+[model]
+path = "{model}"
+
 [latent_estimator]
-model = "{model}"
 settle_ticks = 4
 
 [mpc_planner]
 controller = "latent"
 path = "circle"
-model = "{model}"
 population = 60
 elites = 6
 iterations = 3

@@ -10,7 +10,7 @@ use tello_link::{LinkConfig, Start};
 struct Cli {
     #[command(flatten)]
     process: runtime::ProcessArgs,
-    /// Restarted by a supervisor (launch.sh) after the link died: take over an airborne
+    /// Restarted by a supervisor (the launcher) after the link died: take over an airborne
     /// drone, never take off; a drone on the ground is left there, one that sends no state
     /// is told to land, and the link exits.
     #[arg(long)]

@@ -1,6 +1,6 @@
 //! `watchdog`: liveness supervision of the process set. It hears every process's Health
 //! heartbeat and SIGKILLs one that has been silent past its bound (`[watchdog]`), so that
-//! launch.sh's restart policy applies to a hung process as to a dead one.
+//! the launcher's restart policy applies to a hung process as to a dead one.
 
 use std::process::ExitCode;
 

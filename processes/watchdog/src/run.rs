@@ -1,5 +1,5 @@
 //! The watchdog's loop: hear every Health report, and SIGKILL a process silent past its
-//! bound, so that its supervisor (launch.sh) restarts it per its policy — the link with
+//! bound, so that its supervisor (the launcher) restarts it per its policy — the link with
 //! `--take-over`, which hovers the drone; any other process ends the run, whose ordered
 //! stop lands it.
 
@@ -41,7 +41,7 @@ fn kill(s: &Silent, killed: &mut u64) {
             silent_s = s.silent_s,
             "hung: killed"
         );
-        // On stdout too, for whoever supervises (launch.sh shows it, tests wait for it).
+        // On stdout too, for whoever supervises (the launcher shows it, tests wait for it).
         println!(
             "watchdog: {} (pid {}) silent for {:.2} s: killed",
             s.process, s.pid, s.silent_s
