@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use runtime::config::Restart;
 use runtime::{Bus, BusConfig};
 use shared_types::topics::{SIM_GROUND_TRUTH, VELOCITY_COMMAND, WAYPOINTS};
 use shared_types::CommandSource;
@@ -619,9 +620,16 @@ fn step_fault(
     Ok(())
 }
 
-/// Restarts `process` as a supervisor does ([`ProcessSet::restart`]).
+/// Restarts `process` as the launcher would with every process given a restart policy: the
+/// link takes the airborne drone over, the planner rejoins the path where the payload is
+/// (not back at its start), the rest start afresh.
 fn respawn(run: &mut ProcessSet, process: &str) -> Result<(), HarnessError> {
-    run.restart(process).map_err(|e| err(process, e))
+    let how = match process {
+        "tello_link" => Restart::TakeOver,
+        "mpc_planner" => Restart::Rejoin,
+        _ => Restart::Fresh,
+    };
+    run.restart(process, how).map_err(|e| err(process, e))
 }
 
 /// Notes every process that exited on its own and restarts it. A link that dies while the

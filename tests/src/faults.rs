@@ -684,8 +684,9 @@ pub fn logged_keys(logs: &[PathBuf]) -> (LoggedKeys, Vec<flight_log::LogSummary>
     (logged, summaries)
 }
 
-/// As launch.sh does: a tello_link that died (not of this scenario's own kill, not after a
-/// clean exit) is restarted at once with `--take-over`, once.
+/// As the launcher does under the missions' `restart = { tello_link = "take_over" }`: a
+/// tello_link that died (not of this scenario's own kill, not after a clean exit) is
+/// restarted at once with `--take-over`, once.
 fn restart_dead_link(
     run: &mut ProcessSet,
     scenario: &Scenario,
@@ -708,7 +709,7 @@ fn restart_dead_link(
                 .is_some_and(|(_, how)| !how.contains("exit status: 0"))
     });
     if died {
-        run.restart("tello_link")
+        run.restart("tello_link", runtime::config::Restart::TakeOver)
             .map_err(|e| err("tello_link", e))?;
         *restarted = true;
     }

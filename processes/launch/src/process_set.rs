@@ -173,15 +173,8 @@ impl ProcessSet {
         Ok(())
     }
 
-    /// Starts `name` again as a supervisor restarts it while the drone flies: the link with
-    /// `--take-over` (no take-off), the planner with `--rejoin` (on along the path from
-    /// where the payload is, not back to its start), the rest as they started.
-    pub fn restart(&mut self, name: &str) -> std::io::Result<()> {
-        let how = match name {
-            "tello_link" => runtime::config::Restart::TakeOver,
-            "mpc_planner" => runtime::config::Restart::Rejoin,
-            _ => runtime::config::Restart::Fresh,
-        };
+    /// Starts `name` again as `how` says (`[launch] restart`).
+    pub fn restart(&mut self, name: &str, how: runtime::config::Restart) -> std::io::Result<()> {
         self.spawn_with(name, how.args())
     }
 
