@@ -54,3 +54,6 @@ pub const CONTROL_PERIOD_NS: u64 = 250_000_000;
 pub const IMAGE_WIDTH_PX: u32 = 640;
 /// Camera image height.
 pub const IMAGE_HEIGHT_PX: u32 = 480;
+/// Camera image (width, height) in pixels, as floats: observations are in these pixels on
+/// the wire; the models see them normalised by it (`mbrl::model::history::normalise_obs`).
+pub const IMAGE_SIZE_PX: (f32, f32) = (IMAGE_WIDTH_PX as f32, IMAGE_HEIGHT_PX as f32);

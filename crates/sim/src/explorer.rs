@@ -35,7 +35,10 @@ impl Default for ExplorerParams {
             smoothing: 0.6,
             margin_px: 90.0,
             area_range_px: (90.0, 600.0),
-            image_px: (640.0, 480.0),
+            image_px: (
+                shared_types::IMAGE_WIDTH_PX as f64,
+                shared_types::IMAGE_HEIGHT_PX as f64,
+            ),
             hold_prob: 0.0,
         }
     }

@@ -22,7 +22,7 @@ pub type Latent = [f32; MAX_LATENT_DIMS];
 /// Path segments the tracking error is reported for (quarters of the waypoints).
 pub const SEGMENTS: usize = 4;
 /// Image size of the error metric.
-const IMAGE_PX: (f32, f32) = (640.0, 480.0);
+const IMAGE_PX: (f32, f32) = shared_types::IMAGE_SIZE_PX;
 
 /// One control tick as flown.
 #[derive(Debug, Clone, Copy, PartialEq)]

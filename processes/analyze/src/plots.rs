@@ -9,7 +9,7 @@ use plot::{Figure, Style, PALETTE};
 use crate::flight::{Flight, LatentPoint, LATENT_TOLERANCE};
 
 /// Image height, to draw v upwards as the image shows it.
-const IMAGE_H_PX: f64 = 480.0;
+const IMAGE_H_PX: f64 = shared_types::IMAGE_HEIGHT_PX as f64;
 
 /// Writes `<stem>-path.png`, `<stem>-latent.png` and `<stem>-plan-time.png` into `dir`;
 /// returns the files written.

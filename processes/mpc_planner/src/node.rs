@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use mbrl::model::gaussian::Gaussian;
-use mbrl::model::history::normalise_obs;
+use mbrl::model::history::{normalise_obs, obs_pixels};
 use mbrl::planning::controllers::{Controller, ControllerKind};
 use mbrl::planning::paths::Point;
 use mbrl::planning::waypoints::WaypointFollower;
@@ -311,11 +311,6 @@ fn command(
     c
 }
 
-/// A normalised point in pixels.
-fn pixels(p: &Point) -> [f32; 3] {
-    [p[0] * 640.0, p[1] * 480.0, p[2] * 640.0 * 480.0]
-}
-
 fn waypoints(f: &WaypointFollower, goals: &[Point], k: u64, stamp_ns: u64) -> Waypoints {
     let mut wp = Waypoints {
         index: f.index() as u32,
@@ -325,7 +320,7 @@ fn waypoints(f: &WaypointFollower, goals: &[Point], k: u64, stamp_ns: u64) -> Wa
         ..Default::default()
     };
     for (i, g) in goals.iter().enumerate().take(MAX_PATH_POINTS) {
-        [wp.u_px[i], wp.v_px[i], wp.area_px[i]] = pixels(g);
+        [wp.u_px[i], wp.v_px[i], wp.area_px[i]] = obs_pixels(g);
     }
     wp.header.step = k;
     wp.header.stamp_ns = stamp_ns;
@@ -344,7 +339,7 @@ fn diagnostics(ctl: &dyn Controller, plan_ms: f64, k: u64, stamp_ns: u64) -> Pla
     let path = ctl.predicted_path();
     d.path_len = path.len().min(MAX_PATH_POINTS) as u8;
     for (i, p) in path.iter().take(MAX_PATH_POINTS).enumerate() {
-        [d.path_u_px[i], d.path_v_px[i], d.path_area_px[i]] = pixels(p);
+        [d.path_u_px[i], d.path_v_px[i], d.path_area_px[i]] = obs_pixels(p);
     }
     d.header.step = k;
     d.header.stamp_ns = stamp_ns;

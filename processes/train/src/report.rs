@@ -4,12 +4,17 @@
 use std::path::{Path, PathBuf};
 
 use mbrl::model::ensemble_mlp::Workspace;
+use mbrl::model::history::IMAGE_PX;
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::transitions::Transitions;
 use plot::{Figure, Style, PALETTE};
 
 /// Pixel scale of each normalised observation dimension, and its name.
-const DIMS: [(&str, f64); 3] = [("u", 640.0), ("v", 480.0), ("area", 640.0 * 480.0)];
+const DIMS: [(&str, f64); 3] = [
+    ("u", IMAGE_PX.0 as f64),
+    ("v", IMAGE_PX.1 as f64),
+    ("area", IMAGE_PX.0 as f64 * IMAGE_PX.1 as f64),
+];
 
 /// Predicts up to `max_rows` evenly spaced rows of `data` with the elites' mean (z = the
 /// row's task posterior mean), writes one PNG per dimension beside `model_path`, and returns

@@ -14,8 +14,9 @@ pub const OBS_DIM: usize = 3;
 /// Action dimensions (vx, vy, vz).
 pub const ACTION_DIM: usize = 3;
 
-/// Image width, height and area used for normalisation.
-pub const IMAGE_PX: (f32, f32) = (640.0, 480.0);
+/// Image width and height used for normalisation: the camera's (one definition, on the
+/// wire contract).
+pub const IMAGE_PX: (f32, f32) = shared_types::IMAGE_SIZE_PX;
 
 /// How much history the model sees.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,6 +58,15 @@ pub fn normalise_obs(u_px: f32, v_px: f32, area_px: f32) -> [f32; OBS_DIM] {
         u_px / IMAGE_PX.0,
         v_px / IMAGE_PX.1,
         area_px / (IMAGE_PX.0 * IMAGE_PX.1),
+    ]
+}
+
+/// A normalised observation (or path point) in pixels: [`normalise_obs`] undone.
+pub fn obs_pixels(o: &[f32; OBS_DIM]) -> [f32; OBS_DIM] {
+    [
+        o[0] * IMAGE_PX.0,
+        o[1] * IMAGE_PX.1,
+        o[2] * IMAGE_PX.0 * IMAGE_PX.1,
     ]
 }
 

@@ -2,10 +2,11 @@
 //! the method's experiments (DESIGN.md §1): hover, square, circle, figure-8, sine, a detour
 //! around an obstacle, a moving target, and the pickup → carry → dropoff schedule.
 
+use crate::model::history::IMAGE_PX;
 pub use crate::planning::point::Point;
 
 /// A blob area typical of the rig (≈ 160 px² of 640×480), the default target area.
-pub const DEFAULT_AREA: f32 = 160.0 / (640.0 * 480.0);
+pub const DEFAULT_AREA: f32 = 160.0 / (IMAGE_PX.0 * IMAGE_PX.1);
 
 /// A named path.
 #[derive(Debug, Clone, PartialEq)]
