@@ -4,9 +4,8 @@
 
 use std::process::ExitCode;
 
+use bus_probe::run;
 use clap::Parser;
-
-mod run;
 
 #[derive(Debug, Parser)]
 #[command(about = "Publish synthetic messages on every latent-flight topic")]

@@ -4,9 +4,8 @@
 
 use std::process::ExitCode;
 
+use camera_tracker::run;
 use clap::Parser;
-
-mod run;
 
 #[derive(Debug, Parser)]
 #[command(about = "Camera tracker for latent-flight")]

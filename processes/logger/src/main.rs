@@ -6,10 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-
-mod loss;
-mod run;
-mod sink;
+use logger::run;
 
 #[derive(Debug, Parser)]
 #[command(about = "Record every latent-flight topic into an mcap file")]

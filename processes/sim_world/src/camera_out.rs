@@ -94,3 +94,9 @@ impl CameraOut {
         Ok(())
     }
 }
+
+/// Whether world time `t_ns` is in one of the `frozen_frames` intervals.
+pub fn frozen_at(intervals: &[[f64; 2]], t_ns: u64) -> bool {
+    let t_s = t_ns as f64 * 1e-9;
+    intervals.iter().any(|w| (w[0]..w[1]).contains(&t_s))
+}

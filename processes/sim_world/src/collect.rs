@@ -19,7 +19,7 @@ use shared_types::{
 };
 use sim::{NoiseStreams, RandomExplorer, SimWorld};
 
-use crate::run::SimWorldConfig;
+use crate::config::SimWorldConfig;
 
 /// Name of the metadata record that describes a dataset.
 pub const DATASET_METADATA: &str = "dataset";

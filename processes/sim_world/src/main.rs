@@ -5,11 +5,7 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-
-mod camera_out;
-mod collect;
-mod collect_quad;
-mod run;
+use sim_world::{collect, collect_quad, config, run};
 
 #[derive(Debug, Parser)]
 #[command(about = "Simulated camera and drone for the latent-flight pipeline")]
@@ -36,7 +32,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
         let (mission, _) = cli.process.load()?;
-        let mut cfg = run::SimWorldConfig::from_mission(&mission)?;
+        let mut cfg = config::SimWorldConfig::from_mission(&mission)?;
         if let Some(d) = cli.duration_s {
             cfg.duration_s = d;
         }

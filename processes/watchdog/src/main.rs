@@ -5,9 +5,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-
-mod liveness;
-mod run;
+use watchdog::{liveness, run};
 
 #[derive(Debug, Parser)]
 #[command(about = "Kill latent-flight processes whose heartbeat stopped")]

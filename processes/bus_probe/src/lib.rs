@@ -1,0 +1,3 @@
+//! The bus probe as a library: its config and its loop (`run`); `main.rs` is the thin shell.
+
+pub mod run;
