@@ -5,7 +5,7 @@ use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::{Activation, Workspace};
 use mbrl::model::gaussian::Gaussian;
 use mbrl::model::history::HistoryLayout;
-use mbrl::model::model_file::{ModelFile, ModelFileError, ModelMeta, FORMAT_VERSION};
+use mbrl::model::model_file::{LatentKind, ModelFile, ModelFileError, ModelMeta, FORMAT_VERSION};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -54,11 +54,11 @@ fn file() -> ModelFile {
             input_dim: 0,
             hidden: vec![],
             output_dim: 0,
-            activation: String::new(),
+            activation: Activation::Silu,
             obs_history: 0,
             action_history: 0,
             latent_dims: 0,
-            latent_mode: "structured".into(),
+            latent_mode: LatentKind::Structured,
             tasks: vec!["string 18 cm".into(), "string 30 cm".into()],
             elites: vec![],
             training: serde_json::json!({"epochs": 3}),

@@ -12,7 +12,7 @@ use mbrl::model::context_encoder::ContextEncoder;
 use mbrl::model::ensemble_mlp::Activation;
 use mbrl::model::history::{transitions, HistoryLayout};
 use mbrl::model::latent::{LatentMode, LatentTraining};
-use mbrl::model::model_file::{ModelFile, ModelMeta};
+use mbrl::model::model_file::{LatentKind, ModelFile, ModelMeta};
 use mbrl::model::probabilistic_ensemble::ProbabilisticEnsemble;
 use mbrl::model::trainer::{train, TrainConfig, TrainReport};
 use rand::{Rng, SeedableRng};
@@ -305,12 +305,11 @@ fn model_file(
         history: layout,
         meta: ModelMeta {
             latent_mode: match cli.latent {
-                Latent::Structured => "structured",
-                Latent::Unstructured => "unstructured",
-                Latent::None => "none",
-                Latent::Encoder => "encoder",
-            }
-            .into(),
+                Latent::Structured => LatentKind::Structured,
+                Latent::Unstructured => LatentKind::Unstructured,
+                Latent::None => LatentKind::None,
+                Latent::Encoder => LatentKind::Encoder,
+            },
             tasks: if dz > 0 {
                 sets.iter().map(|s| s.name.clone()).collect()
             } else {

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use harness::TempDir;
-use mbrl::model::model_file::ModelFile;
+use mbrl::model::model_file::{LatentKind, ModelFile};
 
 const TRAIN: &str = env!("CARGO_BIN_EXE_train");
 
@@ -59,7 +59,7 @@ fn train_writes_a_loadable_reproducible_model_with_its_latent_table() {
         (-1.0, 1.0)
     );
     assert_eq!(f.meta.tasks, ["string 0.18 m", "string 0.3 m"]);
-    assert_eq!(f.meta.latent_mode, "structured");
+    assert_eq!(f.meta.latent_mode, LatentKind::Structured);
     for dim in ["u", "v", "area"] {
         let png = dir.path().join(format!("a-prediction-{dim}.png"));
         let bytes = std::fs::read(&png).unwrap();

@@ -10,8 +10,9 @@
 
 use crate::model::fast_exp;
 
-/// Hidden-layer non-linearity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Hidden-layer non-linearity (in a model file's metadata: `silu`, `relu`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Activation {
     /// x · sigmoid(x) (PETS's choice), with the deterministic [`fast_exp::exp`].
     Silu,

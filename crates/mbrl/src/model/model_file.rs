@@ -41,15 +41,15 @@ pub struct ModelMeta {
     /// Predicted dimensions (the network outputs twice as many).
     pub output_dim: usize,
     /// `silu` or `relu`.
-    pub activation: String,
+    pub activation: Activation,
     /// Past observations in the input.
     pub obs_history: usize,
     /// Past actions in the input.
     pub action_history: usize,
     /// Latent dimensions (0: no latent).
     pub latent_dims: usize,
-    /// `structured`, `unstructured` or `none`.
-    pub latent_mode: String,
+    /// `structured`, `unstructured`, `none` or `encoder`.
+    pub latent_mode: LatentKind,
     /// Training tasks, in latent-table order (e.g. `string 18 cm`).
     pub tasks: Vec<String>,
     /// Elite members, best first.
@@ -65,6 +65,20 @@ pub struct ModelMeta {
     pub encoder_hidden: Option<Vec<usize>>,
 }
 
+/// How a model's latent was trained (`train --latent`; metadata `latent_mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LatentKind {
+    /// One latent value per task, given (the task family's labels).
+    Structured,
+    /// One latent per task, learned (variational).
+    Unstructured,
+    /// No latent.
+    None,
+    /// With a context encoder that infers z from transitions.
+    Encoder,
+}
+
 impl Default for ModelMeta {
     /// A description to fill in: this format's version, the shape fields left for
     /// [`ModelFile::save`] to set from the model, no tasks, no training record.
@@ -75,11 +89,11 @@ impl Default for ModelMeta {
             input_dim: 0,
             hidden: Vec::new(),
             output_dim: 0,
-            activation: String::new(),
+            activation: Activation::Silu,
             obs_history: 0,
             action_history: 0,
             latent_dims: 0,
-            latent_mode: "structured".into(),
+            latent_mode: LatentKind::Structured,
             tasks: Vec::new(),
             elites: Vec::new(),
             training: serde_json::Value::Null,
@@ -216,11 +230,7 @@ impl ModelFile {
         meta.input_dim = shape.input_dim;
         meta.hidden = shape.hidden.clone();
         meta.output_dim = m.output_dim();
-        meta.activation = match shape.activation {
-            Activation::Silu => "silu",
-            Activation::Relu => "relu",
-        }
-        .into();
+        meta.activation = shape.activation;
         meta.obs_history = self.history.obs_history;
         meta.action_history = self.history.action_history;
         meta.latent_dims = m.latent_dims;
@@ -252,16 +262,7 @@ impl ModelFile {
             reason: e.to_string(),
         })?;
         let meta = read_meta(bytes, path)?;
-        let activation = match meta.activation.as_str() {
-            "silu" => Activation::Silu,
-            "relu" => Activation::Relu,
-            other => {
-                return Err(ModelFileError::Metadata {
-                    path: p(),
-                    reason: format!("unknown activation {other:?}"),
-                });
-            }
-        };
+        let activation = meta.activation;
         if meta.members == 0
             || meta.input_dim == 0
             || meta.output_dim == 0
