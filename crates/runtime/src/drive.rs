@@ -2,7 +2,9 @@
 //!
 //! - **Lockstep**: tick k starts when the trigger input's message of step k arrives; inputs
 //!   marked [`Lockstep::Await`] are waited for; every input delivers what its rule makes due
-//!   for tick k (the same rule [`crate::replay`] applies to a recorded flight).
+//!   for tick k (the same rule [`crate::replay`] applies to a recorded flight). A *source*
+//!   (no trigger; the simulator) clocks the run: tick 0 at once, tick k once its
+//!   [`Lockstep::Reply`] inputs' messages of step k − 1 are in (or timed out).
 //! - **Real time**: ticks at every period of the shared monotonic grid, or when the trigger
 //!   input's message arrives; each input delivers what arrived since the last tick, a message
 //!   from the future refused. Overruns and skipped ticks count as missed deadlines.
@@ -167,14 +169,15 @@ pub fn drive<N: Node>(node: &mut N, ctx: &ProcessContext) -> Result<u64, DriveEr
     let mut stats = LoopStats::default();
     core.health.report(&mut stats, ProcessState::Running, 0)?;
     let (clock, shutdown) = (&ctx.clock, &ctx.shutdown);
-    let k = match (clock.mode, realtime_trigger) {
-        (ClockMode::Lockstep, _) => {
+    let k = match (clock.mode, trigger, realtime_trigger) {
+        (ClockMode::Lockstep, Some(trigger), _) => {
             lockstep(&mut core, &wiring, trigger, clock, shutdown, &mut stats)?
         }
-        (ClockMode::Realtime, None) => {
+        (ClockMode::Lockstep, None, _) => source(&mut core, &wiring, clock, shutdown, &mut stats)?,
+        (ClockMode::Realtime, _, None) => {
             every_period(&mut core, &wiring, clock, shutdown, &mut stats)?
         }
-        (ClockMode::Realtime, Some(i)) => on_input(&mut core, &wiring, i, shutdown, &mut stats)?,
+        (ClockMode::Realtime, _, Some(i)) => on_input(&mut core, &wiring, i, shutdown, &mut stats)?,
     };
     let _ = core.health.report(&mut stats, ProcessState::Stopping, k);
     crate::linger();
@@ -193,14 +196,17 @@ fn open_inputs<I>(
     }
     if ctx.clock.mode == ClockMode::Lockstep {
         for (port, live) in ports.iter().zip(&live) {
-            if port.required && !live.wait_for_publisher(REQUIRED_PUBLISHER_WAIT, &ctx.shutdown) {
+            let Some(wait) = port.required else {
+                continue;
+            };
+            if !live.wait_for_publisher(wait, &ctx.shutdown) {
                 if ctx.shutdown.requested() {
                     break;
                 }
                 return Err(DriveError::NoPublisher {
                     node,
                     topic: port.info.name,
-                    waited: REQUIRED_PUBLISHER_WAIT,
+                    waited: wait,
                 });
             }
         }
@@ -249,7 +255,50 @@ fn lockstep<N: Node>(
         core.run_tick(wiring, core.tick_at(k, h.stamp_ns, ClockMode::Lockstep))?;
         stats.record(started.elapsed());
         core.report(wiring, stats, k)?;
+        if core.node.finished() {
+            break;
+        }
         flying = true;
+        k += 1;
+    }
+    Ok(k)
+}
+
+/// Lockstep for a source: tick 0 at once; tick k after its reply inputs' messages of step
+/// k − 1 (each waited for up to the timeout: a missed deadline), stamped k periods in.
+fn source<N: Node>(
+    core: &mut Core<'_, N>,
+    wiring: &Wiring<N::Inputs>,
+    clock: &ClockConfig,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+) -> Result<u64, DriveError> {
+    let timeout = Duration::from_secs_f64(clock.lockstep_timeout_s);
+    let mut k = 0u64;
+    while !shutdown.requested() {
+        let started = Instant::now();
+        if k > 0 {
+            for (port, live) in wiring.ports.iter().zip(&wiring.live) {
+                if port.lockstep != Lockstep::Reply {
+                    continue;
+                }
+                match live.await_step(k - 1, timeout, shutdown)? {
+                    Awaited::Arrived(_) => {}
+                    Awaited::TimedOut => stats.missed_deadlines += 1,
+                    Awaited::Shutdown => return Ok(k),
+                }
+            }
+        }
+        for live in &wiring.live {
+            live.drain(None)?;
+        }
+        let now_ns = k.saturating_mul(core.period_ns);
+        core.run_tick(wiring, core.tick_at(k, now_ns, ClockMode::Lockstep))?;
+        stats.record(started.elapsed());
+        core.report(wiring, stats, k)?;
+        if core.node.finished() {
+            break;
+        }
         k += 1;
     }
     Ok(k)
@@ -281,6 +330,9 @@ fn every_period<N: Node>(
         stats.record(elapsed);
         stats.missed_deadlines += std::mem::take(&mut ticks.skipped);
         core.report(wiring, stats, k)?;
+        if core.node.finished() {
+            break;
+        }
     }
     Ok(k)
 }
@@ -323,6 +375,7 @@ fn on_input<N: Node>(
             Ok(())
         };
         match body() {
+            Ok(()) if core.node.finished() => Flow::Stop,
             Ok(()) => Flow::Continue,
             Err(e) => {
                 failure = Some(e);

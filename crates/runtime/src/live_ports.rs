@@ -11,7 +11,7 @@ use shared_types::{Header, WireMessage};
 use crate::error::{ReceiveError, SendError};
 use crate::event_loop::Wakeable;
 use crate::lockstep::{await_step, Awaited};
-use crate::node_ports::{Due, Field, Lockstep};
+use crate::node_ports::{Due, Field, Lockstep, OutField};
 use crate::publisher::Publisher;
 use crate::shutdown::Shutdown;
 use crate::subscriber::Subscriber;
@@ -173,18 +173,18 @@ pub(crate) trait LiveOutput<O> {
 /// [`LiveOutput`] over a publisher of `T`.
 pub(crate) struct LivePublisher<T: WireMessage, O> {
     publisher: Publisher<T>,
-    field: fn(&mut O) -> &mut Option<T>,
+    field: OutField<T, O>,
 }
 
 impl<T: WireMessage, O> LivePublisher<T, O> {
-    pub(crate) fn new(publisher: Publisher<T>, field: fn(&mut O) -> &mut Option<T>) -> Self {
+    pub(crate) fn new(publisher: Publisher<T>, field: OutField<T, O>) -> Self {
         Self { publisher, field }
     }
 }
 
 impl<T: WireMessage, O> LiveOutput<O> for LivePublisher<T, O> {
     fn publish(&mut self, outputs: &mut O) -> Result<(), SendError> {
-        if let Some(m) = (self.field)(outputs).take() {
+        while let Some(m) = self.field.take(outputs) {
             self.publisher.send(m)?;
         }
         Ok(())

@@ -80,18 +80,27 @@ pub struct PortsError {
 }
 
 impl<I, O> Ports<I, O> {
-    /// Index of the lockstep trigger (exactly one input), and of the real-time trigger
-    /// input if ticks are started by one.
-    pub fn check(&self, node: &'static str) -> Result<(usize, Option<usize>), PortsError> {
+    /// Index of the lockstep trigger (`None`: a source, which clocks itself: no trigger and
+    /// a [`Lockstep::Reply`] input), and of the real-time trigger input if ticks are started
+    /// by one.
+    pub fn check(&self, node: &'static str) -> Result<(Option<usize>, Option<usize>), PortsError> {
         let err = |problem: String| PortsError { node, problem };
-        let triggers: Vec<usize> = (0..self.inputs.len())
-            .filter(|&i| self.inputs[i].lockstep == Lockstep::Trigger)
-            .collect();
-        let [trigger] = triggers[..] else {
-            return Err(err(format!(
-                "{} inputs are the lockstep trigger; exactly one must be",
-                triggers.len()
-            )));
+        let with = |rule: Lockstep| -> Vec<usize> {
+            (0..self.inputs.len())
+                .filter(|&i| self.inputs[i].lockstep == rule)
+                .collect()
+        };
+        let (triggers, replies) = (with(Lockstep::Trigger), with(Lockstep::Reply));
+        let trigger = match (&triggers[..], replies.is_empty()) {
+            ([t], _) => Some(*t),
+            ([], false) => None,
+            (t, _) => {
+                return Err(err(format!(
+                    "{} inputs are the lockstep trigger; exactly one must be (or none, and a \
+                     reply input: a source)",
+                    t.len()
+                )))
+            }
         };
         let realtime = match self.realtime {
             Realtime::Period => None,
@@ -134,5 +143,11 @@ pub trait Node {
     /// Counters and state for the health reports.
     fn status(&self) -> NodeStatus {
         NodeStatus::default()
+    }
+
+    /// Whether the node is done (a simulator that has flown its duration): the driver stops
+    /// after the tick that made it so.
+    fn finished(&self) -> bool {
+        false
     }
 }

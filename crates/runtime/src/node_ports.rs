@@ -23,6 +23,12 @@ pub enum Lockstep {
         /// How many ticks behind the tick a message may be at most (1: the previous tick's).
         lag: u64,
     },
+    /// The answer to the node's own tick k − 1 (a simulator's command for the observation it
+    /// published): tick k ≥ 1 waits for this input's message of step k − 1, up to the
+    /// lockstep timeout (a timeout is a missed deadline, and the tick goes on without it).
+    /// A node with such an input and no [`Lockstep::Trigger`] is a *source*: it clocks the
+    /// lockstep run itself, tick 0 at once.
+    Reply,
 }
 
 /// Where a message falls for tick k under a [`Lockstep`] rule.
@@ -45,6 +51,9 @@ impl Lockstep {
             Lockstep::Trigger | Lockstep::Await => Due::Later,
             Lockstep::UpTo { lag } if step.saturating_add(lag) <= k => Due::Now,
             Lockstep::UpTo { .. } => Due::Later,
+            Lockstep::Reply if k == 0 || step >= k => Due::Later,
+            Lockstep::Reply if step + 1 == k => Due::Now,
+            Lockstep::Reply => Due::Stale,
         }
     }
 }
@@ -121,7 +130,8 @@ pub struct InputPort<I> {
     pub(crate) info: TopicInfo,
     pub(crate) lockstep: Lockstep,
     pub(crate) buffer: usize,
-    pub(crate) required: bool,
+    /// In lockstep, how long the first tick waits for a publisher (`None`: it does not).
+    pub(crate) required: Option<std::time::Duration>,
     pub(crate) slot: Box<dyn InputSlot<I>>,
 }
 
@@ -131,7 +141,7 @@ impl<I: 'static> InputPort<I> {
             info: topic.info,
             lockstep: Lockstep::UpTo { lag: 0 },
             buffer: DEFAULT_INPUT_BUFFER,
-            required: false,
+            required: None,
             slot: Box::new(TypedInput { topic, field }),
         }
     }
@@ -161,8 +171,13 @@ impl<I: 'static> InputPort<I> {
 
     /// In lockstep, the first tick waits for a publisher of this input (an error after
     /// [`crate::drive::REQUIRED_PUBLISHER_WAIT`]).
-    pub fn required(mut self) -> Self {
-        self.required = true;
+    pub fn required(self) -> Self {
+        self.required_within(crate::drive::REQUIRED_PUBLISHER_WAIT)
+    }
+
+    /// [`InputPort::required`], waiting up to `wait`.
+    pub fn required_within(mut self, wait: std::time::Duration) -> Self {
+        self.required = Some(wait);
         self
     }
 
@@ -184,12 +199,43 @@ pub(crate) trait OutputSlot<O> {
 
 struct TypedOutput<T: WireMessage, O> {
     topic: Topic<T>,
-    field: fn(&mut O) -> &mut Option<T>,
+    field: OutField<T, O>,
+}
+
+/// The field of `O` an output's messages are left in.
+pub(crate) enum OutField<T, O> {
+    /// At most one message a tick.
+    Latest(fn(&mut O) -> &mut Option<T>),
+    /// Any number, published oldest first.
+    Queue(fn(&mut O) -> &mut Vec<T>),
+}
+
+impl<T, O> Clone for OutField<T, O> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T, O> Copy for OutField<T, O> {}
+
+impl<T, O> OutField<T, O> {
+    /// The oldest message left in the field, taken out.
+    pub(crate) fn take(self, outputs: &mut O) -> Option<T> {
+        match self {
+            OutField::Latest(f) => f(outputs).take(),
+            OutField::Queue(f) => {
+                let q = f(outputs);
+                (!q.is_empty()).then(|| q.remove(0))
+            }
+        }
+    }
 }
 
 impl<T: WireMessage, O: 'static> OutputSlot<O> for TypedOutput<T, O> {
     fn clear(&self, outputs: &mut O) {
-        *(self.field)(outputs) = None;
+        match self.field {
+            OutField::Latest(f) => *f(outputs) = None,
+            OutField::Queue(f) => f(outputs).clear(),
+        }
     }
 
     fn open(&self, bus: &Bus) -> Result<Box<dyn LiveOutput<O>>, BusError> {
@@ -200,13 +246,14 @@ impl<T: WireMessage, O: 'static> OutputSlot<O> for TypedOutput<T, O> {
     }
 
     fn take_json(&self, outputs: &mut O, seq: u64) -> Option<(u64, String)> {
-        let mut msg = (self.field)(outputs).take()?;
+        let mut msg = self.field.take(outputs)?;
         msg.header_mut().seq = seq;
         Some((msg.header().step, msg.to_json()))
     }
 }
 
-/// An output of a node whose outputs are `O`: at most one message per tick.
+/// An output of a node whose outputs are `O`: one message a tick at most
+/// ([`OutputPort::new`]) or any number ([`OutputPort::queue`]).
 pub struct OutputPort<O> {
     pub(crate) info: TopicInfo,
     pub(crate) slot: Box<dyn OutputSlot<O>>,
@@ -217,7 +264,21 @@ impl<O: 'static> OutputPort<O> {
     pub fn new<T: WireMessage>(topic: Topic<T>, field: fn(&mut O) -> &mut Option<T>) -> Self {
         Self {
             info: topic.info,
-            slot: Box::new(TypedOutput { topic, field }),
+            slot: Box::new(TypedOutput {
+                topic,
+                field: OutField::Latest(field),
+            }),
+        }
+    }
+
+    /// The output whose messages (any number, oldest first) a tick leaves in `field`.
+    pub fn queue<T: WireMessage>(topic: Topic<T>, field: fn(&mut O) -> &mut Vec<T>) -> Self {
+        Self {
+            info: topic.info,
+            slot: Box::new(TypedOutput {
+                topic,
+                field: OutField::Queue(field),
+            }),
         }
     }
 
@@ -230,6 +291,15 @@ impl<O: 'static> OutputPort<O> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_reply_is_the_answer_to_the_previous_tick_and_tick_0_has_none() {
+        let r = Lockstep::Reply;
+        assert_eq!(r.due(0, 0), Due::Later);
+        assert_eq!(r.due(4, 5), Due::Now);
+        assert_eq!(r.due(3, 5), Due::Stale);
+        assert_eq!(r.due(5, 5), Due::Later);
+    }
 
     #[test]
     fn trigger_and_await_take_step_k_only_and_up_to_takes_everything_lag_behind() {

@@ -115,6 +115,12 @@ impl Tape {
 pub fn replay<N: Node>(node: &mut N, tape: &Tape, period_ns: u64) -> Result<Tape, ReplayError> {
     let ports = node.ports();
     let (trigger, _) = ports.check(N::NAME)?;
+    // A source (a simulator) is what a recording stands for: there is nothing to replay it
+    // from.
+    let trigger = trigger.ok_or_else(|| PortsError {
+        node: N::NAME,
+        problem: "a source node (no lockstep trigger) is not replayed".into(),
+    })?;
     let feeds: Vec<&[TapeMessage]> = ports
         .inputs
         .iter()
@@ -150,7 +156,7 @@ pub fn replay<N: Node>(node: &mut N, tape: &Tape, period_ns: u64) -> Result<Tape
                 source,
             })?;
         for (port, seq) in ports.outputs.iter().zip(&mut seqs) {
-            if let Some((_, json)) = port.slot.take_json(&mut out, *seq) {
+            while let Some((_, json)) = port.slot.take_json(&mut out, *seq) {
                 *seq += 1;
                 played.push(port.info.name, &json)?;
             }

@@ -8,6 +8,6 @@ pub mod collect_quad;
 pub mod config;
 pub mod event_schedule;
 mod link_mode;
-mod lockstep;
 mod realtime;
 pub mod run;
+pub mod world_node;

@@ -18,6 +18,7 @@ use sim::SimWorld;
 use crate::camera_out::{CameraMode, CameraOut};
 use crate::config::SimWorldConfig;
 use crate::event_schedule::EventSchedule;
+use crate::world_node::WorldNode;
 
 /// The simulator's ports.
 pub(crate) struct Ports {
@@ -41,17 +42,54 @@ pub(crate) fn command_vector(c: &VelocityCommand) -> Vector3<f64> {
 }
 
 /// Counters printed at the end of a run.
-#[derive(Debug, Default)]
-pub(crate) struct Summary {
-    pub(crate) ticks: u64,
-    pub(crate) missed: u64,
-    pub(crate) stale: u64,
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Commands that did not come in time (hover instead).
+    pub missed: u64,
+    /// Commands refused (real time: past their deadline or out of order).
+    pub stale: u64,
 }
 
 /// Runs the simulator until the configured duration has been flown or shutdown.
 pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Result<ExitCode> {
+    match (ctx.clock.mode, &cfg.link) {
+        (ClockMode::Lockstep, _) if cfg.camera == CameraMode::Pixels => {
+            bail!("sim_world.camera = \"pixels\" runs in real time only ([clock] mode = \"realtime\")")
+        }
+        (_, Some(_)) if !cfg.payload_events.is_empty() => {
+            bail!("sim_world.payload_events: not in link mode (the emulated Tello owns its world)")
+        }
+        (ClockMode::Lockstep, Some(_)) => {
+            bail!("sim_world.link: the link mode runs in real time only ([clock] mode = \"realtime\")")
+        }
+        _ => {}
+    }
+    let mut world = SimWorld::new(cfg.world.clone(), ctx.seed).context("building the world")?;
+    let summary = match ctx.clock.mode {
+        ClockMode::Lockstep => {
+            world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
+            let mut node = WorldNode::new(cfg, world, ctx.clock.period_s);
+            runtime::drive(&mut node, ctx)?;
+            node.summary().clone()
+        }
+        ClockMode::Realtime => on_the_wall_clock(cfg, ctx, world)?,
+    };
+    println!(
+        "sim_world: {} ticks, {} missed command deadlines, {} stale commands",
+        summary.ticks, summary.missed, summary.stale
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Real time, with the simulated camera and drone or with the emulated Tello (link mode).
+fn on_the_wall_clock(
+    cfg: &SimWorldConfig,
+    ctx: &runtime::ProcessContext,
+    mut world: SimWorld,
+) -> anyhow::Result<Summary> {
     let (clock, seed, bus, shutdown) = (&ctx.clock, ctx.seed, &ctx.bus, &ctx.shutdown);
-    let mut world = SimWorld::new(cfg.world.clone(), seed).context("building the world")?;
     let mut ports = Ports {
         task: bus.publisher(TASK_EVENT)?,
         observation: bus.publisher(PAYLOAD_OBSERVATION)?,
@@ -64,20 +102,8 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     ports.health.report(&mut stats, ProcessState::Starting, 0)?;
     world.advance(Vector3::zeros(), cfg.settle_s, |_| {});
     let mut camera = CameraOut::new(cfg.camera, &cfg.world, seed, bus)?;
-    let summary = match (clock.mode, &cfg.link) {
-        (ClockMode::Lockstep, _) if cfg.camera == CameraMode::Pixels => {
-            bail!("sim_world.camera = \"pixels\" runs in real time only ([clock] mode = \"realtime\")")
-        }
-        (_, Some(_)) if !cfg.payload_events.is_empty() => {
-            bail!("sim_world.payload_events: not in link mode (the emulated Tello owns its world)")
-        }
-        (ClockMode::Lockstep, Some(_)) => {
-            bail!("sim_world.link: the link mode runs in real time only ([clock] mode = \"realtime\")")
-        }
-        (ClockMode::Lockstep, None) => {
-            crate::lockstep::lockstep(cfg, clock, &mut world, &mut ports, &mut stats, shutdown)?
-        }
-        (ClockMode::Realtime, None) => crate::realtime::realtime(
+    let summary = match &cfg.link {
+        None => crate::realtime::realtime(
             cfg,
             clock,
             &mut world,
@@ -86,7 +112,7 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
             &mut stats,
             shutdown,
         )?,
-        (ClockMode::Realtime, Some(link_cfg)) => crate::link_mode::link(
+        Some(link_cfg) => crate::link_mode::link(
             cfg,
             link_cfg,
             clock,
@@ -100,13 +126,9 @@ pub fn run(cfg: &SimWorldConfig, ctx: &runtime::ProcessContext) -> anyhow::Resul
     ports
         .health
         .report(&mut stats, ProcessState::Stopping, summary.ticks)?;
-    println!(
-        "sim_world: {} ticks, {} missed command deadlines, {} stale commands",
-        summary.ticks, summary.missed, summary.stale
-    );
     // The logger reads the last ticks while the publishers still exist.
     runtime::linger();
-    Ok(ExitCode::SUCCESS)
+    Ok(summary)
 }
 
 /// Applies every payload event due at flight time `t_s` (tick `step`, stamped `stamp_ns`)
