@@ -22,7 +22,7 @@ wire_struct! {
         /// Payload mass.
         pub payload_mass_kg: f32 ["kg"],
         /// True latent value per dimension (the label the model was trained with).
-        pub latent: [f32; 4] [""],
+        pub latent: [f32; crate::MAX_LATENT_DIMS] [""],
         /// Noise-free projected payload u.
         pub payload_u_px: f32 ["px"],
         /// Noise-free projected payload v.

@@ -17,9 +17,9 @@ wire_struct! {
         /// another model refuses it.
         pub model_hash: u64 [""],
         /// Posterior mean per dimension (the first `dims` are used).
-        pub mean: [f32; 4] [""],
+        pub mean: [f32; MAX_LATENT_DIMS] [""],
         /// Posterior standard deviation per dimension.
-        pub sigma: [f32; 4] [""],
+        pub sigma: [f32; MAX_LATENT_DIMS] [""],
         /// Transitions in the inference window.
         pub window_len: u32 [""],
         /// Inference steps run this tick.

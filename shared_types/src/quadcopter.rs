@@ -24,6 +24,6 @@ wire_struct! {
         /// Extra payload mass.
         pub payload_mass_kg: f32 ["kg"],
         /// The latent label of the configuration.
-        pub latent: [f32; 4] [""],
+        pub latent: [f32; crate::MAX_LATENT_DIMS] [""],
     }
 }

@@ -653,7 +653,7 @@ impl SimWorld {
         let s = self.drone.state();
         let p = self.drone.params();
         let v3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
-        let mut latent = [0.0f32; 4];
+        let mut latent = [0.0f32; shared_types::MAX_LATENT_DIMS];
         latent[..self.params.latent.len()].copy_from_slice(&self.params.latent);
         let blob = self.camera.project(&s.payload_pos_m);
         let mut m = SimGroundTruth {
