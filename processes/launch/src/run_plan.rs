@@ -54,7 +54,11 @@ impl RunPlan {
     /// Reads and checks the mission: every process of `[launch] processes` built, every
     /// section a run's or a built process's (a typo is an error, not a section ignored).
     pub fn new(request: &RunRequest) -> Result<Self, LaunchError> {
-        let mission = MissionFile::load(&request.config)?;
+        // Absolute: every process and the log's metadata name the same file wherever they
+        // are read from (a replay resolves the mission's paths against it).
+        let config =
+            std::fs::canonicalize(&request.config).unwrap_or_else(|_| request.config.clone());
+        let mission = MissionFile::load(&config)?;
         let launch = mission.launch()?;
         let built = processes_in(&request.bin_dir);
         if let Some(name) = launch.processes.iter().find(|p| !built.contains(p)) {
