@@ -77,31 +77,32 @@ fn launch_main(cli: &Cli) -> anyhow::Result<ExitCode> {
     let shutdown = runtime::Shutdown::install()?;
     std::fs::create_dir_all(&plan.log_dir)
         .with_context(|| format!("creating the log directory {}", plan.log_dir.display()))?;
+    let run = plan.begin();
     let extra: Vec<&str> = plan.extra.iter().map(String::as_str).collect();
     let mut set = ProcessSet::new(
         plan.mission.path(),
-        &plan.prefix,
+        &run.prefix,
         &plan.log_dir,
         &plan.bin_dir,
         &extra,
     )
     .with_output(Output::Terminal)
-    .with_log_stem(&plan.log_stem());
+    .with_log_stem(&run.log_stem);
     eprintln!(
         "launch: run {}: {} (prefix {})",
-        plan.run_id,
+        run.id,
         plan.launch.processes.join(" "),
-        plan.prefix
+        run.prefix
     );
     let until = Until {
         deadline: plan.deadline,
         shutdown,
     };
     let started = std::time::Instant::now();
-    let run = supervise(&mut set, &plan.launch, &until, &mut show)?;
+    let outcome = supervise(&mut set, &plan.launch, &until, &mut show)?;
     eprintln!("launch: run took {} s", started.elapsed().as_secs());
     Ok(finish(
-        &run,
+        &outcome,
         set.logs.first().map(PathBuf::as_path),
         &plan.bin_dir,
     ))

@@ -60,6 +60,8 @@ pub struct ProcessSet {
     lines: Arc<Mutex<Vec<Line>>>,
     /// The logger's output files, one per logger instance.
     pub logs: Vec<PathBuf>,
+    /// When the latest logger was spawned (wall clock, to compare with its file's mtime).
+    logger_spawned: Option<std::time::SystemTime>,
 }
 
 /// How one process ended at the stop ([`ProcessSet::stop_each`]).
@@ -91,6 +93,7 @@ impl ProcessSet {
             procs: Vec::new(),
             lines: Arc::new(Mutex::new(Vec::new())),
             logs: Vec::new(),
+            logger_spawned: None,
         }
     }
 
@@ -139,6 +142,7 @@ impl ProcessSet {
             let log = self.next_log();
             cmd.arg("--output").arg(&log);
             self.logs.push(log);
+            self.logger_spawned = Some(std::time::SystemTime::now());
         }
         if self.output == Output::Files {
             let n = self.procs.iter().filter(|p| p.name == name).count();
@@ -261,14 +265,17 @@ impl ProcessSet {
 
     /// Waits until the latest logger has subscribed to every topic: its log file appears,
     /// renamed from `.part`. A lockstep flight can be over before a loaded machine has
-    /// started the logger; a fixed sleep then loses the log. False if the logger died or
-    /// `timeout` passed first.
+    /// started the logger; a fixed sleep then loses the log. A file of that name from before
+    /// the logger started (a directory used again) does not count. False if the logger died
+    /// or `timeout` passed first.
     pub fn wait_for_log(&mut self, timeout: Duration) -> bool {
-        let Some(log) = self.logs.last().cloned() else {
+        let (Some(log), Some(spawned)) = (self.logs.last().cloned(), self.logger_spawned) else {
             return false;
         };
         let started = Instant::now();
-        while !std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
+        let written =
+            |m: std::fs::Metadata| m.len() > 0 && m.modified().is_ok_and(|t| t >= spawned);
+        while !std::fs::metadata(&log).is_ok_and(written) {
             self.reap();
             if self.live(LOGGER).is_none() || started.elapsed() > timeout {
                 return false;

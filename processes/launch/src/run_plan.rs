@@ -32,10 +32,8 @@ pub struct RunPlan {
     pub launch: LaunchConfig,
     /// The binaries.
     pub bin_dir: PathBuf,
-    /// This run's id (local time and the launcher's pid): in its prefix and its log's name.
-    pub run_id: String,
-    /// This run's bus prefix: the mission's, then the run id.
-    pub prefix: String,
+    /// The mission's bus prefix (a run's own follows it: [`RunPlan::begin`]).
+    pub bus_prefix: String,
     /// Where the log goes (`[logger] dir`).
     pub log_dir: PathBuf,
     /// When the run is stopped at the latest.
@@ -85,28 +83,42 @@ impl RunPlan {
             }
             None => None,
         };
-        let run_id = format!("{}_{}", local_time_stamp(), std::process::id());
         let extra = match request.clock {
             Some(ClockMode::Lockstep) => vec!["--clock".to_owned(), "lockstep".to_owned()],
             Some(ClockMode::Realtime) => vec!["--clock".to_owned(), "realtime".to_owned()],
             None => Vec::new(),
         };
         Ok(Self {
-            prefix: format!("{}{run_id}_", bus.prefix),
+            bus_prefix: bus.prefix,
             log_dir: mission.resolve(&log_dir.dir),
             mission,
             launch,
             bin_dir: request.bin_dir.clone(),
-            run_id,
             deadline,
             extra,
         })
     }
 
-    /// The log's name without `.mcap`.
-    pub fn log_stem(&self) -> String {
-        format!("run-{}", self.run_id)
+    /// The run's id, stamped now (when it starts: after a first run's model is trained).
+    pub fn begin(&self) -> RunId {
+        let id = format!("{}_{}", local_time_stamp(), std::process::id());
+        RunId {
+            prefix: format!("{}{id}_", self.bus_prefix),
+            log_stem: format!("run-{id}"),
+            id,
+        }
     }
+}
+
+/// One run's names.
+#[derive(Debug, Clone)]
+pub struct RunId {
+    /// Local time and the launcher's pid.
+    pub id: String,
+    /// Its bus prefix: the mission's, then the id.
+    pub prefix: String,
+    /// Its log's name without `.mcap`.
+    pub log_stem: String,
 }
 
 /// The executables in `dir`: the processes a mission may name (and configure).

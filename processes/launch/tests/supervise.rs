@@ -41,13 +41,8 @@ fn request(config: &Path) -> RunRequest {
 /// Plans and supervises the run of `config`; the outcome and the events, as text.
 fn fly(config: &Path, deadline: Duration) -> (launch::supervise::Supervised, Vec<String>) {
     let plan = RunPlan::new(&request(config)).unwrap();
-    let mut set = ProcessSet::new(
-        config,
-        &plan.prefix,
-        config.parent().unwrap(),
-        &bin_dir(),
-        &[],
-    );
+    let prefix = plan.begin().prefix;
+    let mut set = ProcessSet::new(config, &prefix, config.parent().unwrap(), &bin_dir(), &[]);
     let until = Until {
         deadline: Some(deadline),
         shutdown: runtime::Shutdown::manual(),
@@ -61,8 +56,8 @@ fn fly(config: &Path, deadline: Duration) -> (launch::supervise::Supervised, Vec
         })
     })
     .unwrap();
-    let _ = runtime::close_domain(&runtime::BusConfig::with_prefix(&plan.prefix));
-    assert!(harness::wait_for_no_leftovers(&plan.prefix, Duration::from_secs(2)).is_empty());
+    let _ = runtime::close_domain(&runtime::BusConfig::with_prefix(&prefix));
+    assert!(harness::wait_for_no_leftovers(&prefix, Duration::from_secs(2)).is_empty());
     (run, events)
 }
 
@@ -123,6 +118,8 @@ fn without_a_restart_policy_a_death_ends_the_run_and_the_stop_order_is_the_missi
     assert_eq!(events, ["stopped logger true", "stopped bus_probe true"]);
     assert!(run.clean(), "{:?}", run.failures);
 
+    // In the same directory: the first run's log, of the same name, is not taken for the
+    // second logger's (which would start the probe before the logger records).
     let config = mission(tmp.path(), domain.prefix(), -1.0, "", "");
     let (run, events) = fly(&config, Duration::from_secs(30));
     assert!(
