@@ -71,7 +71,8 @@ pub struct Stopped {
     pub name: String,
     /// From its SIGINT to its exit (or to the SIGKILL).
     pub took: Duration,
-    /// Whether it exited 0 within the grace time; otherwise it was killed.
+    /// Whether it exited 0 within the grace time (otherwise it exited non-zero, or was
+    /// killed at the end of it).
     pub clean: bool,
 }
 
