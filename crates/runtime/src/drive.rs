@@ -239,23 +239,10 @@ fn lockstep<N: Node>(
         };
         let started = Instant::now();
         k = h.step;
-        for (port, live) in wiring.ports.iter().zip(&wiring.live) {
-            if port.lockstep != Lockstep::Await {
-                continue;
-            }
-            match live.await_step(k, timeout, shutdown)? {
-                Awaited::Arrived(_) => {}
-                Awaited::TimedOut => stats.missed_deadlines += 1,
-                Awaited::Shutdown => return Ok(k),
-            }
+        if !await_inputs(wiring, Lockstep::Await, k, timeout, shutdown, stats)? {
+            return Ok(k);
         }
-        for live in &wiring.live {
-            live.drain(None)?;
-        }
-        core.run_tick(wiring, core.tick_at(k, h.stamp_ns, ClockMode::Lockstep))?;
-        stats.record(started.elapsed());
-        core.report(wiring, stats, k)?;
-        if core.node.finished() {
+        if lockstep_tick(core, wiring, k, h.stamp_ns, started, stats)? {
             break;
         }
         flying = true;
@@ -277,31 +264,58 @@ fn source<N: Node>(
     let mut k = 0u64;
     while !shutdown.requested() {
         let started = Instant::now();
-        if k > 0 {
-            for (port, live) in wiring.ports.iter().zip(&wiring.live) {
-                if port.lockstep != Lockstep::Reply {
-                    continue;
-                }
-                match live.await_step(k - 1, timeout, shutdown)? {
-                    Awaited::Arrived(_) => {}
-                    Awaited::TimedOut => stats.missed_deadlines += 1,
-                    Awaited::Shutdown => return Ok(k),
-                }
-            }
-        }
-        for live in &wiring.live {
-            live.drain(None)?;
+        if k > 0 && !await_inputs(wiring, Lockstep::Reply, k - 1, timeout, shutdown, stats)? {
+            return Ok(k);
         }
         let now_ns = k.saturating_mul(core.period_ns);
-        core.run_tick(wiring, core.tick_at(k, now_ns, ClockMode::Lockstep))?;
-        stats.record(started.elapsed());
-        core.report(wiring, stats, k)?;
-        if core.node.finished() {
+        if lockstep_tick(core, wiring, k, now_ns, started, stats)? {
             break;
         }
         k += 1;
     }
     Ok(k)
+}
+
+/// Waits for each input under `rule` to bring its message of `step` (a timeout is a missed
+/// deadline); false on shutdown.
+fn await_inputs<I>(
+    wiring: &Wiring<I>,
+    rule: Lockstep,
+    step: u64,
+    timeout: Duration,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+) -> Result<bool, DriveError> {
+    for (port, live) in wiring.ports.iter().zip(&wiring.live) {
+        if port.lockstep != rule {
+            continue;
+        }
+        match live.await_step(step, timeout, shutdown)? {
+            Awaited::Arrived(_) => {}
+            Awaited::TimedOut => stats.missed_deadlines += 1,
+            Awaited::Shutdown => return Ok(false),
+        }
+    }
+    Ok(true)
+}
+
+/// Lockstep tick `k` at `now_ns` with everything that has arrived, timed from `started`;
+/// whether the node is finished.
+fn lockstep_tick<N: Node>(
+    core: &mut Core<'_, N>,
+    wiring: &Wiring<N::Inputs>,
+    k: u64,
+    now_ns: u64,
+    started: Instant,
+    stats: &mut LoopStats,
+) -> Result<bool, DriveError> {
+    for live in &wiring.live {
+        live.drain(None)?;
+    }
+    core.run_tick(wiring, core.tick_at(k, now_ns, ClockMode::Lockstep))?;
+    stats.record(started.elapsed());
+    core.report(wiring, stats, k)?;
+    Ok(core.node.finished())
 }
 
 /// Real time, at the start of every tick of the monotonic grid.
