@@ -4,9 +4,7 @@
 //! tick after the last flies the last command and ends the flight.
 
 use nalgebra::Vector3;
-use runtime::{
-    InputPort, Lockstep, Node, NodeStatus, OutputPort, Ports, Realtime, Tick, TickError,
-};
+use runtime::{InputPort, Lockstep, Node, OutputPort, Ports, Realtime, Tick, TickError};
 use shared_types::topics::{
     DRONE_TELEMETRY, PAYLOAD_OBSERVATION, SIM_GROUND_TRUTH, TASK_EVENT, VELOCITY_COMMAND,
 };
@@ -131,10 +129,6 @@ impl Node for WorldNode<'_> {
         out.telemetry = Some(o.telemetry);
         out.truth = Some(o.truth);
         Ok(())
-    }
-
-    fn status(&self) -> NodeStatus {
-        NodeStatus::default()
     }
 
     fn finished(&self) -> bool {
