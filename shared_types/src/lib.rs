@@ -9,7 +9,7 @@
 //!
 //! Messages: [`PayloadObservation`], [`DroneTelemetry`], [`VelocityCommand`],
 //! [`LatentEstimate`], [`PlanDiagnostics`], [`Waypoints`], [`TaskEvent`], [`Health`],
-//! [`SimGroundTruth`], [`QuadcopterSample`]. Velocities in [`VelocityCommand`] are normalised to −1..1; everything
+//! [`SimGroundTruth`], [`QuadcopterSample`], [`LogLine`]. Velocities in [`VelocityCommand`] are normalised to −1..1; everything
 //! else carries its unit in its name (`u_px`, `area_px`, `stamp_ns`, `vx_mps`).
 #![warn(missing_docs)]
 
@@ -24,6 +24,7 @@ mod frame;
 mod ground_truth;
 mod health;
 mod latent;
+mod log_line;
 mod message;
 mod observation;
 mod plan;
@@ -39,13 +40,14 @@ pub use frame::{FrameHeader, PixelFormat, CAMERA_FRAMES, FRAME_BUFFER, MAX_FRAME
 pub use ground_truth::SimGroundTruth;
 pub use health::{Health, ProcessState};
 pub use latent::{LatentEstimate, MAX_LATENT_DIMS};
+pub use log_line::{LogLevel, LogLine};
 pub use message::{Header, WireMessage};
 pub use observation::{PayloadObservation, TrackState};
 pub use plan::{PlanDiagnostics, Waypoints, MAX_HORIZON, MAX_PATH_POINTS};
 pub use quadcopter::QuadcopterSample;
 pub use task::{TaskEvent, TaskEventKind};
 pub use telemetry::{DroneTelemetry, FlightState, LinkState};
-pub use text::Text32;
+pub use text::{Text256, Text32, Text64};
 pub use topics::{Topic, TopicInfo, TopicVisitor};
 
 /// Control period of the whole pipeline.

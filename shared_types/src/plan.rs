@@ -1,6 +1,7 @@
 //! What the planner publishes besides the command: [`PlanDiagnostics`] and [`Waypoints`].
 
 use crate::message::Header;
+use crate::PayloadObservation;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Longest planning horizon carried on the wire; paths hold horizon + 1 points.
@@ -63,5 +64,15 @@ wire_struct! {
         pub started: u8 [""],
         /// Reserved, zero.
         pub reserved: [u8; 6] [""],
+    }
+}
+
+impl Waypoints {
+    /// Pixel distance of `obs` from the current target: the one definition of the tracking
+    /// error (analyze's figures, the log's plot channel). `None` unless the payload is
+    /// tracked, the path has started and a target is set.
+    pub fn tracking_error_px(&self, obs: &PayloadObservation) -> Option<f64> {
+        (obs.is_tracked() && self.started == 1 && self.count > 0)
+            .then(|| f64::from(obs.u_px - self.u_px[0]).hypot(f64::from(obs.v_px - self.v_px[0])))
     }
 }

@@ -5,8 +5,8 @@ use core::marker::PhantomData;
 use core::time::Duration;
 
 use crate::{
-    DroneTelemetry, Health, LatentEstimate, PayloadObservation, PlanDiagnostics, QuadcopterSample,
-    SimGroundTruth, TaskEvent, VelocityCommand, Waypoints, WireMessage,
+    DroneTelemetry, Health, LatentEstimate, LogLine, PayloadObservation, PlanDiagnostics,
+    QuadcopterSample, SimGroundTruth, TaskEvent, VelocityCommand, Waypoints, WireMessage,
 };
 
 /// Largest receive buffer any subscriber may ask for (the logger asks for all of it).
@@ -114,6 +114,8 @@ topic_table! {
     SIM_GROUND_TRUTH: SimGroundTruth = ("latent_flight/sim_ground_truth", 4.0, 0, 0);
     /// The 12-D quadcopter experiment's samples (simulation and its datasets only).
     SIM_QUADCOPTER: QuadcopterSample = ("latent_flight/sim_quadcopter", 20.0, 0, 0);
+    /// Every process's log lines (sporadic), as they are written to its stderr.
+    LOG_LINE: LogLine = ("latent_flight/log", 0.0, 0, 0);
 }
 
 /// The topic with this service name, if any.

@@ -18,6 +18,7 @@ fn expected_layout<T: WireMessage>() -> (usize, usize) {
         "latent_flight::Health::v1" => (104, 8),
         "latent_flight::SimGroundTruth::v3" => (152, 8),
         "latent_flight::QuadcopterSample::v1" => (104, 8),
+        "latent_flight::LogLine::v1" => (392, 8),
         other => panic!("no expected layout for {other}"),
     }
 }
@@ -90,7 +91,7 @@ fn every_topic_type_has_a_fixed_padding_free_self_described_layout() {
     let mut check = LayoutCheck { checked: 0 };
     visit_topics(&mut check);
     assert_eq!(check.checked, ALL_TOPICS.len());
-    assert_eq!(ALL_TOPICS.len(), 10);
+    assert_eq!(ALL_TOPICS.len(), 11);
 }
 
 #[test]
@@ -167,6 +168,11 @@ fn text32_truncates_on_a_char_boundary_and_escapes_in_json() {
     let mut out = String::new();
     t.write_json(&mut out);
     assert_eq!(out, "\"a\\\"b\"");
+    // Every capacity is the same type's code: cut at its own size.
+    let line = "é".repeat(200); // 400 bytes
+    assert_eq!(Text256::new(&line).as_str(), "é".repeat(128));
+    assert_eq!(Text64::new(&line).as_str().len(), 64);
+    assert_eq!(size_of::<Text256>(), 256);
 }
 
 #[test]

@@ -94,8 +94,8 @@ fn launch_runs_the_process_set_and_the_log_holds_everything_sent() {
     let summary = flight_log::read_log(&log, |_| {}).unwrap();
     assert!(summary.complete);
     for (topic, n) in &sent {
-        if topic == "latent_flight/health" {
-            // The logger's own reports come on top of the probe's.
+        if topic == "latent_flight/health" || topic == "latent_flight/log" {
+            // The logger's own reports and log lines come on top of the probe's.
             assert!(summary.count(topic) > *n, "{topic}");
         } else {
             assert_eq!(summary.count(topic), *n, "{topic}: {summary}");

@@ -30,4 +30,7 @@ pub enum LogError {
         /// Why.
         reason: String,
     },
+    /// A camera image could not be encoded for the log.
+    #[error("encoding a camera image: {0}")]
+    Image(String),
 }

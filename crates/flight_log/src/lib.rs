@@ -5,20 +5,23 @@
 //! (topic = service name, `json` messages, a `jsonschema` schema generated from the wire
 //! struct's field table), log time = receive time (`CLOCK_REALTIME` ns, so Foxglove shows
 //! wall time), publish time = the message's `header.stamp_ns`, zstd chunks, and a `run`
-//! metadata record (config, seed, `git describe`, ...). Payload positions are also written
-//! as Foxglove's well-known `foxglove.Point2` on a derived channel, for a ready plot panel.
+//! metadata record (config, seed, `git describe`, ...). Beside the topics, the logger writes
+//! Foxglove's well-known types on channels of their own ([`foxglove`]): camera images and
+//! their annotations, every process's log lines, the payload as `foxglove.Point2`.
 //!
 //! Main types: [`LogWriter`], [`LogSummary`] (what `mcap info` shows) and [`read_log`].
 #![warn(missing_docs)]
 
 mod error;
+pub mod foxglove;
 mod reader;
 mod record_check;
 mod writer;
 
 pub use error::LogError;
+pub use foxglove::{point2_json, POINT2_SCHEMA};
 pub use reader::{read_log, read_log_bytes, ChannelSummary, LogMessage, LogSummary};
-pub use writer::{point2_json, ChannelId, LogWriter, RunMetadata, POINT2_SCHEMA};
+pub use writer::{ChannelId, LogWriter, RunMetadata};
 
 /// Name of the metadata record that describes the run.
 pub const RUN_METADATA: &str = "run";

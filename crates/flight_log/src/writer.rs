@@ -11,19 +11,6 @@ use shared_types::{TopicInfo, WireMessage};
 use crate::error::LogError;
 use crate::schema_name;
 
-/// JSON Schema of Foxglove's well-known `foxglove.Point2`.
-pub const POINT2_SCHEMA: &str = r#"{"type":"object","title":"foxglove.Point2","description":"A point representing a position in 2D space","properties":{"x":{"type":"number","description":"x coordinate position"},"y":{"type":"number","description":"y coordinate position"}}}"#;
-
-/// Appends a `foxglove.Point2` message's JSON rendering.
-pub fn point2_json(x: f32, y: f32, out: &mut String) {
-    use shared_types::WireField;
-    out.push_str("{\"x\":");
-    x.write_json(out);
-    out.push_str(",\"y\":");
-    y.write_json(out);
-    out.push('}');
-}
-
 /// Key-value pairs of a metadata record.
 pub type RunMetadata = BTreeMap<String, String>;
 
@@ -123,7 +110,25 @@ impl LogWriter {
 
     /// Adds a `foxglove.Point2` channel named `topic`.
     pub fn add_point2_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_channel("foxglove.Point2", POINT2_SCHEMA, topic, &BTreeMap::new())
+        self.add_channel(
+            "foxglove.Point2",
+            crate::foxglove::POINT2_SCHEMA,
+            topic,
+            &BTreeMap::new(),
+        )
+    }
+
+    /// Adds one of the Foxglove channels ([`crate::foxglove`]).
+    pub fn add_foxglove_channel(
+        &mut self,
+        channel: &crate::foxglove::FoxgloveChannel,
+    ) -> Result<ChannelId, LogError> {
+        self.add_channel(
+            channel.schema_name,
+            channel.schema,
+            channel.topic,
+            &BTreeMap::new(),
+        )
     }
 
     fn add_channel(
@@ -176,9 +181,13 @@ impl LogWriter {
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), LogError> {
-        self.json.clear();
-        self.json.push_str(&String::from_utf8_lossy(json));
-        self.write_raw(channel, sequence, log_time_ns, publish_time_ns)
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.0,
+            sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        self.write_bytes(&header, json)
     }
 
     /// Writes a `foxglove.Point2` message.
@@ -192,7 +201,7 @@ impl LogWriter {
         publish_time_ns: u64,
     ) -> Result<(), LogError> {
         self.json.clear();
-        point2_json(x, y, &mut self.json);
+        crate::foxglove::point2_json(x, y, &mut self.json);
         self.write_raw(channel, sequence, log_time_ns, publish_time_ns)
     }
 
@@ -209,8 +218,19 @@ impl LogWriter {
             log_time,
             publish_time,
         };
+        let json = std::mem::take(&mut self.json);
+        let written = self.write_bytes(&header, json.as_bytes());
+        self.json = json;
+        written
+    }
+
+    fn write_bytes(
+        &mut self,
+        header: &mcap::records::MessageHeader,
+        json: &[u8],
+    ) -> Result<(), LogError> {
         self.writer
-            .write_to_known_channel(&header, self.json.as_bytes())
+            .write_to_known_channel(header, json)
             .map_err(|source| LogError::Mcap {
                 path: self.path.clone(),
                 source,

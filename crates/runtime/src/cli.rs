@@ -74,6 +74,10 @@ impl ProcessArgs {
         let seed = mission.launch()?.seed;
         let shutdown = crate::shutdown::Shutdown::install()?;
         let bus = crate::bus::Bus::open(&bus_cfg, name)?;
+        // The process's log lines go into the flight log too; without them it still flies.
+        if let Err(e) = crate::log_forward::start_forwarding(&bus_cfg, name) {
+            tracing::warn!("log lines stay on stderr only: {e}");
+        }
         // A process restarted after a crash (or kill -9) finds its predecessor's node: reclaim
         // its ports so publishers and subscribers of the run do not count a dead peer.
         match bus.cleanup_dead_nodes() {
@@ -91,14 +95,17 @@ impl ProcessArgs {
     }
 }
 
-/// The body of a process's `main`: logging to stderr, the body's error (with its causes,
-/// through the alternate `{:#}` format) logged, and the exit code.
+/// The body of a process's `main`: logging to stderr (and the bus, once started), the
+/// body's error (with its causes, through the alternate `{:#}` format) logged, and the exit
+/// code. The log lines still queued, that error among them, are published before it returns.
 pub fn process_main<E: std::fmt::Display>(
     body: impl FnOnce() -> Result<std::process::ExitCode, E>,
 ) -> std::process::ExitCode {
     crate::logging::init_logging();
-    body().unwrap_or_else(|e| {
+    let code = body().unwrap_or_else(|e| {
         tracing::error!("{e:#}");
         std::process::ExitCode::FAILURE
-    })
+    });
+    crate::log_forward::stop_forwarding();
+    code
 }

@@ -28,6 +28,7 @@ mod frames;
 mod health;
 mod live_ports;
 pub mod lockstep;
+pub mod log_forward;
 mod logging;
 mod loop_stats;
 pub mod node;

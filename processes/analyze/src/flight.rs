@@ -181,8 +181,7 @@ impl Flight {
             if sums.len() <= lap {
                 sums.resize(lap + 1, (0.0, 0));
             }
-            if let Some(o) = obs.filter(|o| tracked(o) && w.count > 0) {
-                let e = f64::from(o.u_px - w.u_px[0]).hypot(f64::from(o.v_px - w.v_px[0]));
+            if let Some(e) = obs.and_then(|o| w.tracking_error_px(&o)) {
                 sums[lap].0 += e;
                 sums[lap].1 += 1;
             }
@@ -200,12 +199,9 @@ impl Flight {
             .iter()
             .filter_map(|t| {
                 let (o, w) = (t.obs?, t.goal?);
-                if !(tracked(&o) && w.started == 1 && w.count > 0) {
-                    return None;
-                }
+                let e = w.tracking_error_px(&o)?;
                 let points = (w.path_points as usize).max(1);
                 let seg = (w.index as usize * SEGMENTS / points).min(SEGMENTS - 1);
-                let e = f64::from(o.u_px - w.u_px[0]).hypot(f64::from(o.v_px - w.v_px[0]));
                 Some((t.step, seg, e))
             })
             .collect()

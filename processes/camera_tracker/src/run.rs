@@ -9,9 +9,11 @@ use std::time::{Duration, Instant};
 #[cfg(not(feature = "v4l2"))]
 use anyhow::bail;
 use anyhow::Context;
-use runtime::{FrameSubscriber, HealthReporter, LoopStats, ProcessContext, Publisher};
+use runtime::{
+    FramePublisher, FrameSubscriber, HealthReporter, LoopStats, ProcessContext, Publisher,
+};
 use shared_types::topics::PAYLOAD_OBSERVATION;
-use shared_types::{PayloadObservation, PixelFormat, ProcessState};
+use shared_types::{FrameHeader, PayloadObservation, PixelFormat, ProcessState, MAX_FRAME_BYTES};
 use vision::{FrameSource, RawReplay, VideoFrame, Y4mReplay};
 
 use crate::config::{SourceConfig, TrackerProcessConfig, V4l2Source};
@@ -19,16 +21,37 @@ use crate::observer::{Frame, FrameObserver};
 
 struct Output {
     observer: FrameObserver,
+    /// The frames of a device or file, shared on the frame service for the logger's images
+    /// (`None` when the frames come from that service already).
+    frames_out: Option<FramePublisher>,
     observations: Publisher<PayloadObservation>,
     health: HealthReporter,
     stats: LoopStats,
     bad_frames: u64,
+    period_ns: u64,
 }
 
 impl Output {
-    /// Observes one frame and publishes the observation.
+    /// Shares a device's or file's frame on the frame service, observes it and publishes
+    /// the observation.
     fn frame(&mut self, frame: &Frame<'_>) -> anyhow::Result<()> {
         let started = Instant::now();
+        if let Some(frames) = self
+            .frames_out
+            .as_mut()
+            .filter(|_| frame.rgb.len() <= MAX_FRAME_BYTES)
+        {
+            let mut h = FrameHeader {
+                frame_seq: frame.seq,
+                width_px: frame.width as u32,
+                height_px: frame.height as u32,
+                format: PixelFormat::Rgb8.to_wire(),
+                ..FrameHeader::default()
+            };
+            h.header.stamp_ns = frame.stamp_ns;
+            h.header.step = frame.stamp_ns / self.period_ns;
+            frames.send(h, frame.rgb)?;
+        }
         let o = self.observer.observe(frame);
         self.observations.send(o)?;
         self.stats.record(started.elapsed());
@@ -42,8 +65,14 @@ impl Output {
 pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (bus, shutdown) = (&ctx.bus, &ctx.shutdown);
     let period_ns = ctx.clock.period_ns();
+    let frames_out = match cfg.source {
+        SourceConfig::Shm => None,
+        _ => Some(FramePublisher::create(bus)?),
+    };
     let mut out = Output {
         observer: FrameObserver::new(cfg.tracker, period_ns),
+        frames_out,
+        period_ns,
         observations: bus.publisher(PAYLOAD_OBSERVATION)?,
         health: HealthReporter::new(bus, "camera_tracker")?,
         stats: LoopStats::default(),

@@ -14,10 +14,11 @@
 use std::time::{Duration, Instant};
 
 use flight_log::LogWriter;
-use logger::log_queue::LogQueue;
+use logger::foxglove_view::ImageSampling;
+use logger::log_queue::{ImageFormat, LogQueue};
 use logger::sink::SinkBuilder;
 use runtime::{Bus, BusConfig};
-use shared_types::topics::{visit_topics, PAYLOAD_OBSERVATION};
+use shared_types::topics::PAYLOAD_OBSERVATION;
 use shared_types::PayloadObservation;
 
 fn arg(args: &[String], name: &str, default: f64) -> Result<f64, String> {
@@ -43,17 +44,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&dir)?;
     let bus = Bus::open(&cfg, "stalled_disk")?;
     let mut log = LogWriter::create(&dir.join("bench.mcap"), 3)?;
-    let mut builder = SinkBuilder {
-        bus: &bus,
-        log: &mut log,
-        sinks: Vec::new(),
-        error: None,
+    let no_images = ImageSampling {
+        rate_hz: 0.0,
+        width_px: 320,
     };
-    visit_topics(&mut builder);
-    if let Some(e) = builder.error.take() {
-        return Err(e.into());
-    }
-    let sinks = std::mem::take(&mut builder.sinks);
+    let sinks = SinkBuilder::build(&bus, &mut log, no_images)?.topics;
     // The disk: one token per message written, at `disk_rate`.
     let (tokens, gate) = crossbeam_channel::unbounded();
     let disk = std::thread::spawn(move || {
@@ -62,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             std::thread::sleep(period);
         }
     });
-    let mut queue = LogQueue::spawn_gated(log, 1024, Some(gate))?;
+    let mut queue = LogQueue::spawn_gated(log, 1024, ImageFormat::default(), Some(gate))?;
     let mut publisher = bus.publisher(PAYLOAD_OBSERVATION)?;
     let since_ns = runtime::monotonic_ns();
     let start = Instant::now();

@@ -1,7 +1,8 @@
 //! The logger as a library: its config and loop (`run`), each topic's sink (`sink`), the
-//! queue into its writer thread (`log_queue`), the losses it counts (`loss`); `main.rs` is
-//! the thin shell.
+//! Foxglove channels drawn from them (`foxglove_view`), the queue into its writer thread
+//! (`log_queue`), the losses it counts (`loss`); `main.rs` is the thin shell.
 
+pub mod foxglove_view;
 pub mod log_queue;
 pub mod loss;
 pub mod run;

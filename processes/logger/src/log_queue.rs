@@ -15,6 +15,28 @@ use shared_types::WireMessage;
 /// (some 120 messages a second, the Foxglove points included).
 pub const QUEUE_MESSAGES: usize = 4096;
 
+/// Camera images queued or being encoded at most (each up to 230 kB at 320 × 240): the
+/// message queue's bound would let a stalled disk hold a gigabyte of them.
+pub const IMAGES_IN_FLIGHT: usize = 16;
+
+/// How the writer encodes camera images.
+#[derive(Debug, Clone)]
+pub struct ImageFormat {
+    /// JPEG quality, 1–100.
+    pub jpeg_quality: u8,
+    /// The camera's name in each image (`frame_id`).
+    pub frame_id: String,
+}
+
+impl Default for ImageFormat {
+    fn default() -> Self {
+        Self {
+            jpeg_quality: 75,
+            frame_id: "camera".into(),
+        }
+    }
+}
+
 /// One thing for the writer to do.
 enum Record {
     Message {
@@ -23,6 +45,17 @@ enum Record {
         log_time_ns: u64,
         publish_time_ns: u64,
         json: String,
+    },
+    /// A camera image, encoded here (JPEG is the writer's work, not the drain's).
+    Image {
+        channel: ChannelId,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        /// Capture time, wall clock: the image's (and its annotations') timestamp.
+        stamp_ns: u64,
+        rgb: Vec<u8>,
+        size: (usize, usize),
     },
     Flush,
     Metadata {
@@ -44,14 +77,24 @@ pub struct WriterEnd {
 pub struct LogQueue {
     records: Sender<Record>,
     buffers: Receiver<String>,
+    images: Receiver<Vec<u8>>,
     thread: JoinHandle<WriterEnd>,
     dropped: u64,
 }
 
+/// The writer thread's ends of the queue.
+struct WriterPorts {
+    inbox: Receiver<Record>,
+    recycle: Sender<String>,
+    recycle_images: Sender<Vec<u8>>,
+    gate: Option<Receiver<()>>,
+    format: ImageFormat,
+}
+
 impl LogQueue {
     /// Moves `log` into a writer thread behind a queue of `capacity` messages.
-    pub fn spawn(log: LogWriter, capacity: usize) -> std::io::Result<Self> {
-        Self::spawn_gated(log, capacity, None)
+    pub fn spawn(log: LogWriter, capacity: usize, format: ImageFormat) -> std::io::Result<Self> {
+        Self::spawn_gated(log, capacity, format, None)
     }
 
     /// [`LogQueue::spawn`], the writer taking one token from `gate` before each record it
@@ -60,18 +103,32 @@ impl LogQueue {
     pub fn spawn_gated(
         log: LogWriter,
         capacity: usize,
+        format: ImageFormat,
         gate: Option<Receiver<()>>,
     ) -> std::io::Result<Self> {
         let capacity = capacity.max(1);
         let (records, inbox) = bounded(capacity);
         // Room for every buffer in flight, so the writer never blocks returning one.
         let (recycle, buffers) = bounded(capacity + 1);
+        // The image buffers: all of them made now, an image dropped when none is free.
+        let (recycle_images, images) = bounded(IMAGES_IN_FLIGHT);
+        for _ in 0..IMAGES_IN_FLIGHT {
+            let _ = recycle_images.try_send(Vec::new());
+        }
+        let ports = WriterPorts {
+            inbox,
+            recycle,
+            recycle_images,
+            gate,
+            format,
+        };
         let thread = std::thread::Builder::new()
             .name("log-writer".into())
-            .spawn(move || write_all(log, &inbox, &recycle, gate.as_ref()))?;
+            .spawn(move || write_all(log, &ports))?;
         Ok(Self {
             records,
             buffers,
+            images,
             thread,
             dropped: 0,
         })
@@ -114,24 +171,48 @@ impl LogQueue {
         })
     }
 
-    /// Queues a `foxglove.Point2` message; false if it was dropped.
-    pub fn point2(
+    /// Queues a message `render` writes as JSON (a Foxglove channel's); false if it was
+    /// dropped.
+    pub fn rendered(
         &mut self,
         channel: ChannelId,
-        (x, y): (f32, f32),
-        sequence: u32,
-        log_time_ns: u64,
-        publish_time_ns: u64,
+        (sequence, log_time_ns, publish_time_ns): (u32, u64, u64),
+        render: impl FnOnce(&mut String),
     ) -> bool {
         let mut json = self.buffer();
         json.clear();
-        flight_log::point2_json(x, y, &mut json);
+        render(&mut json);
         self.push(Record::Message {
             channel,
             sequence,
             log_time_ns,
             publish_time_ns,
             json,
+        })
+    }
+
+    /// Queues a camera image that `fill` writes into a buffer (packed RGB8, returning its
+    /// size) for the writer to encode; false if it was dropped (every image buffer is in
+    /// flight: the writer is behind).
+    pub fn image(
+        &mut self,
+        channel: ChannelId,
+        (sequence, log_time_ns, publish_time_ns, stamp_ns): (u32, u64, u64, u64),
+        fill: impl FnOnce(&mut Vec<u8>) -> (usize, usize),
+    ) -> bool {
+        let Ok(mut rgb) = self.images.try_recv() else {
+            self.dropped += 1;
+            return false;
+        };
+        let size = fill(&mut rgb);
+        self.push(Record::Image {
+            channel,
+            sequence,
+            log_time_ns,
+            publish_time_ns,
+            stamp_ns,
+            rgb,
+            size,
         })
     }
 
@@ -178,19 +259,16 @@ impl LogQueue {
 }
 
 /// The writer thread: every record in order until the queue closes or a write fails.
-fn write_all(
-    mut log: LogWriter,
-    inbox: &Receiver<Record>,
-    recycle: &Sender<String>,
-    gate: Option<&Receiver<()>>,
-) -> WriterEnd {
+fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
+    let mut encoder = flight_log::foxglove::ImageEncoder::new(ports.format.jpeg_quality);
+    let mut image_json = String::new();
     loop {
         // A stalled disk takes nothing off the queue until its token comes (a closed gate:
         // no more stalls).
-        if let Some(gate) = gate {
+        if let Some(gate) = &ports.gate {
             let _ = gate.recv();
         }
-        let Ok(record) = inbox.recv() else {
+        let Ok(record) = ports.inbox.recv() else {
             break;
         };
         let result = match record {
@@ -208,8 +286,41 @@ fn write_all(
                     log_time_ns,
                     publish_time_ns,
                 );
-                let _ = recycle.try_send(json);
+                let _ = ports.recycle.try_send(json);
                 r
+            }
+            Record::Image {
+                channel,
+                sequence,
+                log_time_ns,
+                publish_time_ns,
+                stamp_ns,
+                rgb,
+                size,
+            } => {
+                image_json.clear();
+                let encoded = encoder.write_json(
+                    &rgb,
+                    size,
+                    stamp_ns,
+                    &ports.format.frame_id,
+                    &mut image_json,
+                );
+                let _ = ports.recycle_images.try_send(rgb);
+                match encoded {
+                    Ok(()) => log.write_json(
+                        channel,
+                        image_json.as_bytes(),
+                        sequence,
+                        log_time_ns,
+                        publish_time_ns,
+                    ),
+                    // A frame that cannot be encoded is skipped, not the end of the log.
+                    Err(e) => {
+                        tracing::warn!("{e}");
+                        Ok(())
+                    }
+                }
             }
             Record::Flush => log.flush(),
             Record::Metadata { name, entries } => log.write_metadata(&name, &entries),

@@ -49,6 +49,10 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     let shutdown = runtime::Shutdown::install()?;
     let bus = runtime::Bus::open(&bus_cfg, "logger")
         .with_context(|| format!("opening the bus with prefix {:?}", bus_cfg.prefix))?;
+    // Its own lines go into the log like every process's.
+    if let Err(e) = runtime::log_forward::start_forwarding(&bus_cfg, "logger") {
+        tracing::warn!("log lines stay on stderr only: {e}");
+    }
     let output = match &cli.output {
         Some(p) => p.clone(),
         None => cfg.dir.join(format!(
@@ -60,6 +64,8 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     let clock_mode = cli.process.clock.unwrap_or(mission.clock()?.mode);
     let code = run::run(&cfg, &mission, &bus, &shutdown, &output, clock_mode)?;
     drop(bus);
+    // Its forwarding node closes first (what it says from here on goes to stderr only).
+    runtime::log_forward::stop_forwarding();
     // The logger is the last process of a run to stop: leave no iceoryx2 file behind.
     match runtime::close_domain(&bus_cfg) {
         Ok(runtime::DomainClose::Closed { .. }) => {}

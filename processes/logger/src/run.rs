@@ -11,12 +11,13 @@ use runtime::config::MissionFile;
 use runtime::{Bus, EventLoop, Flow, HealthReporter, Input, LoopStats, Shutdown, Wake};
 use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
-use shared_types::topics::visit_topics;
+
 use shared_types::ProcessState;
 
-use crate::log_queue::{LogQueue, WriterEnd, QUEUE_MESSAGES};
+use crate::foxglove_view::ImageSampling;
+use crate::log_queue::{ImageFormat, LogQueue, WriterEnd, QUEUE_MESSAGES};
 use crate::loss::TopicLoss;
-use crate::sink::{SinkBuilder, TopicSink};
+use crate::sink::{FrameSink, SinkBuilder, Sinks, TopicSink};
 
 /// The `[logger]` section.
 #[serde_inline_default]
@@ -34,6 +35,17 @@ pub struct LoggerConfig {
     /// what finds the queue full is dropped and counted as lost.
     #[serde_inline_default(QUEUE_MESSAGES)]
     pub queue_messages: usize,
+    /// Camera images logged per second at most, from the frame service (a `camera =
+    /// "pixels"` simulation, or the tracker's camera); 0 logs none.
+    #[serde_inline_default(10.0)]
+    pub image_rate_hz: f64,
+    /// Width of a logged image at most: frames shrink by the smallest whole factor that
+    /// fits (640 → 320 by default).
+    #[serde_inline_default(320)]
+    pub image_width_px: usize,
+    /// JPEG quality of the logged images, 1–100.
+    #[serde_inline_default(75)]
+    pub jpeg_quality: u8,
 }
 
 impl LoggerConfig {
@@ -49,6 +61,21 @@ impl LoggerConfig {
         if cfg.queue_messages == 0 {
             return Err(mission
                 .invalid("logger.queue_messages", "must be at least 1")
+                .into());
+        }
+        if !(cfg.image_rate_hz >= 0.0 && cfg.image_rate_hz <= 60.0) {
+            return Err(mission
+                .invalid("logger.image_rate_hz", "must be in [0, 60] images a second")
+                .into());
+        }
+        if !(16..=4096).contains(&cfg.image_width_px) {
+            return Err(mission
+                .invalid("logger.image_width_px", "must be in [16, 4096] pixels")
+                .into());
+        }
+        if !(1..=100).contains(&cfg.jpeg_quality) {
+            return Err(mission
+                .invalid("logger.jpeg_quality", "JPEG qualities are 1..=100")
                 .into());
         }
         if !(1..=19).contains(&cfg.compression_level) {
@@ -125,23 +152,24 @@ pub fn run(
     let part = std::path::PathBuf::from(part);
     let mut log = LogWriter::create(&part, cfg.compression_level)?;
     log.write_metadata(RUN_METADATA, &run_metadata(mission, bus, clock_mode)?)?;
-    let mut builder = SinkBuilder {
-        bus,
-        log: &mut log,
-        sinks: Vec::new(),
-        error: None,
+    let sampling = ImageSampling {
+        rate_hz: cfg.image_rate_hz,
+        width_px: cfg.image_width_px,
     };
-    visit_topics(&mut builder);
-    if let Some(e) = builder.error.take() {
-        return Err(e);
-    }
-    let sinks = std::mem::take(&mut builder.sinks);
+    let Sinks {
+        topics: sinks,
+        frames,
+    } = SinkBuilder::build(bus, &mut log, sampling)?;
     log.flush()?;
     std::fs::rename(&part, output)
         .with_context(|| format!("renaming {} to {}", part.display(), output.display()))?;
     log.renamed(output);
-    let mut queue =
-        LogQueue::spawn(log, cfg.queue_messages).context("starting the log's writer thread")?;
+    let format = ImageFormat {
+        jpeg_quality: cfg.jpeg_quality,
+        ..ImageFormat::default()
+    };
+    let mut queue = LogQueue::spawn(log, cfg.queue_messages, format)
+        .context("starting the log's writer thread")?;
     let (prefix, since_ns) = (&bus.prefix(), runtime::monotonic_ns());
     let mut health = HealthReporter::new(bus, "logger")?;
     let mut stats = LoopStats::default();
@@ -149,7 +177,7 @@ pub fn run(
     tracing::info!(path = %output.display(), topics = sinks.len(), "recording");
     let failure = record(
         cfg,
-        &sinks,
+        (&sinks, &frames),
         &mut queue,
         &mut health,
         &mut stats,
@@ -182,7 +210,7 @@ pub fn run(
 /// until shutdown or a failure (returned: the file is still finished).
 fn record(
     cfg: &LoggerConfig,
-    sinks: &[Box<dyn TopicSink>],
+    (sinks, frames): (&[Box<dyn TopicSink>], &FrameSink),
     queue: &mut LogQueue,
     health: &mut HealthReporter,
     stats: &mut LoopStats,
@@ -195,13 +223,19 @@ fn record(
     for sink in sinks {
         event_loop = event_loop.input(Input::new(sink.as_ref(), None));
     }
+    // The frames' input comes after every topic's.
+    event_loop = event_loop.input(Input::new(frames, None));
     event_loop
         .interval(Duration::from_secs_f64(cfg.flush_period_s))
         .run(shutdown, stats, |wake, stats| {
             let result = match wake {
+                Wake::Data(i) if i == sinks.len() => {
+                    frames.drain(queue).map(|_| ()).map_err(Into::into)
+                }
                 Wake::Data(i) => sinks[i].drain(queue).map(|_| ()).map_err(Into::into),
                 Wake::Tick => (|| -> anyhow::Result<()> {
                     // Drain everything first, so a flush covers all that arrived.
+                    frames.drain(queue)?;
                     for sink in sinks {
                         sink.drain(queue)?;
                     }

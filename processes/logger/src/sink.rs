@@ -2,14 +2,17 @@
 
 use std::any::Any;
 use std::cell::RefCell;
+use std::rc::Rc;
 
 use flight_log::{ChannelId, LogWriter};
 use runtime::event_loop::Wakeable;
 use runtime::send_ledger::LedgerRecord;
 use runtime::{BusError, ReceiveError, Subscriber};
 use shared_types::topics::MAX_SUBSCRIBER_BUFFER;
-use shared_types::{PayloadObservation, Topic, TopicVisitor, WireMessage};
+use shared_types::topics::{visit_topics, PAYLOAD_OBSERVATION};
+use shared_types::{Topic, TopicVisitor, WireMessage};
 
+use crate::foxglove_view::{FoxgloveView, ImageSampling};
 use crate::log_queue::LogQueue;
 use crate::loss::{topic_loss, Tally, TopicLoss};
 
@@ -28,8 +31,8 @@ pub trait TopicSink: Wakeable {
 struct Sink<T: WireMessage> {
     subscriber: Subscriber<T>,
     channel: ChannelId,
-    // Payload position as foxglove.Point2, for Foxglove's ready-made plot panel.
-    point2: Option<ChannelId>,
+    // The Foxglove channels drawn from this topic's messages (shared by every sink).
+    view: Rc<RefCell<FoxgloveView>>,
     tally: RefCell<Tally>,
 }
 
@@ -54,14 +57,7 @@ impl<T: WireMessage> TopicSink for Sink<T> {
             } else {
                 self.tally.borrow_mut().not_logged(publisher, seq);
             }
-            if let (Some(ch), Some(obs)) = (
-                self.point2,
-                (&msg as &dyn Any).downcast_ref::<PayloadObservation>(),
-            ) {
-                let h = obs.header;
-                // A derived channel: not counted either way.
-                log.point2(ch, (obs.u_px, obs.v_px), h.seq as u32, now, h.stamp_ns);
-            }
+            self.view.borrow_mut().message(&msg as &dyn Any, log, now);
             n += 1;
         }
         Ok(n)
@@ -82,12 +78,55 @@ impl<T: WireMessage> TopicSink for Sink<T> {
     }
 }
 
-/// Builds a sink for every topic of the table.
+/// Builds a sink for every topic of the table, and the frames' sink.
 pub struct SinkBuilder<'a> {
-    pub bus: &'a runtime::Bus,
-    pub log: &'a mut LogWriter,
-    pub sinks: Vec<Box<dyn TopicSink>>,
-    pub error: Option<anyhow::Error>,
+    bus: &'a runtime::Bus,
+    log: &'a mut LogWriter,
+    view: Rc<RefCell<FoxgloveView>>,
+    sinks: Vec<Box<dyn TopicSink>>,
+    error: Option<anyhow::Error>,
+}
+
+/// Every sink of a log.
+pub struct Sinks {
+    /// One per topic, in table order.
+    pub topics: Vec<Box<dyn TopicSink>>,
+    /// The camera frames.
+    pub frames: FrameSink,
+}
+
+impl<'a> SinkBuilder<'a> {
+    /// Subscribes to every topic and the frames on `bus`, adding their channels to `log`
+    /// (the Foxglove channels first).
+    pub fn build(
+        bus: &'a runtime::Bus,
+        log: &'a mut LogWriter,
+        sampling: ImageSampling,
+    ) -> anyhow::Result<Sinks> {
+        let view = FoxgloveView::create(
+            log,
+            &flight_log::foxglove::point2_topic(PAYLOAD_OBSERVATION.info.name),
+            sampling,
+        )?;
+        let mut builder = SinkBuilder {
+            bus,
+            log,
+            view: Rc::new(RefCell::new(view)),
+            sinks: Vec::new(),
+            error: None,
+        };
+        visit_topics(&mut builder);
+        if let Some(e) = builder.error.take() {
+            return Err(e);
+        }
+        Ok(Sinks {
+            topics: builder.sinks,
+            frames: FrameSink {
+                frames: runtime::FrameSubscriber::create(bus)?,
+                view: builder.view,
+            },
+        })
+    }
 }
 
 impl TopicVisitor for SinkBuilder<'_> {
@@ -102,18 +141,10 @@ impl TopicVisitor for SinkBuilder<'_> {
                 .subscriber(topic, MAX_SUBSCRIBER_BUFFER)
                 .map_err(|e: BusError| anyhow::anyhow!(e))?;
             let channel = self.log.add_topic::<T>(&topic.info)?;
-            let point2 = if T::TYPE_NAME == PayloadObservation::TYPE_NAME {
-                Some(
-                    self.log
-                        .add_point2_channel(&format!("{}/point2", topic.info.name))?,
-                )
-            } else {
-                None
-            };
             Ok(Box::new(Sink {
                 subscriber,
                 channel,
-                point2,
+                view: Rc::clone(&self.view),
                 tally: RefCell::default(),
             }))
         })();
@@ -121,5 +152,35 @@ impl TopicVisitor for SinkBuilder<'_> {
             Ok(sink) => self.sinks.push(sink),
             Err(e) => self.error = Some(e),
         }
+    }
+}
+
+/// The camera frames, into the Foxglove image channel at its rate.
+pub struct FrameSink {
+    frames: runtime::FrameSubscriber,
+    view: Rc<RefCell<FoxgloveView>>,
+}
+
+impl Wakeable for FrameSink {
+    fn wake_listener(&self) -> &runtime::event_loop::Listener {
+        self.frames.wake_listener()
+    }
+
+    fn consume(&self) {
+        self.frames.consume();
+    }
+}
+
+impl FrameSink {
+    /// Takes every buffered frame (the ones due are logged); returns how many.
+    pub fn drain(&self, log: &mut LogQueue) -> Result<usize, ReceiveError> {
+        let mut n = 0;
+        let mut view = self.view.borrow_mut();
+        while self.frames.receive(|h, pixels| {
+            view.frame(h, pixels, log, runtime::realtime_ns());
+        })? {
+            n += 1;
+        }
+        Ok(n)
     }
 }

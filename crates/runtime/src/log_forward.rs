@@ -1,0 +1,217 @@
+//! Every process's `tracing` output onto the bus as [`LogLine`]s, so a flight log holds what
+//! each process said beside what it sent (Foxglove's Log panel shows them).
+//!
+//! A `tracing` layer ([`BusLogLayer`]) copies each event into a bounded queue; a thread with
+//! a bus node of its own publishes them (an iceoryx2 port belongs to the thread that made
+//! it, and events come from any thread). The queue fills before the bus is open, so a
+//! process's first lines are published too. Best effort by design: a full queue drops the
+//! line (stderr still has it) and counts it, and logging never blocks the caller.
+
+use std::fmt::Write as _;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crossbeam_channel::{bounded, select, Receiver, Sender};
+use shared_types::topics::LOG_LINE;
+use shared_types::{LogLevel, LogLine, Text256, Text32, Text64};
+use tracing::field::{Field, Visit};
+use tracing_subscriber::layer::Context;
+
+use crate::bus::{Bus, BusConfig};
+use crate::error::BusError;
+
+/// Lines the queue holds: a process's start-up burst, and a second or so of a process that
+/// logs in a loop.
+const QUEUE_LINES: usize = 512;
+
+struct Queue {
+    lines: Sender<LogLine>,
+    inbox: Receiver<LogLine>,
+    dropped: AtomicU64,
+}
+
+fn queue() -> &'static Queue {
+    static QUEUE: OnceLock<Queue> = OnceLock::new();
+    QUEUE.get_or_init(|| {
+        let (lines, inbox) = bounded(QUEUE_LINES);
+        Queue {
+            lines,
+            inbox,
+            dropped: AtomicU64::new(0),
+        }
+    })
+}
+
+/// Lines dropped so far because the queue was full.
+pub fn dropped_lines() -> u64 {
+    queue().dropped.load(Ordering::Relaxed)
+}
+
+/// The `tracing` layer that queues each event as a [`LogLine`].
+#[derive(Debug, Default)]
+pub struct BusLogLayer;
+
+fn level(l: tracing::Level) -> LogLevel {
+    match l {
+        tracing::Level::ERROR => LogLevel::Error,
+        tracing::Level::WARN => LogLevel::Warning,
+        tracing::Level::INFO => LogLevel::Info,
+        _ => LogLevel::Debug,
+    }
+}
+
+/// The last `max` bytes of `s`, cut at a character boundary (a source path's useful end).
+fn tail(s: &str, max: usize) -> &str {
+    let mut start = s.len().saturating_sub(max);
+    while !s.is_char_boundary(start) {
+        start += 1;
+    }
+    &s[start..]
+}
+
+/// Renders an event as `message key=value …`, the way the stderr format does.
+struct Render<'a>(&'a mut String);
+
+impl Visit for Render<'_> {
+    fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        if field.name() == "message" {
+            let rest = std::mem::take(self.0);
+            let _ = write!(self.0, "{value:?}");
+            self.0.push_str(&rest);
+        } else {
+            let _ = write!(self.0, " {}={value:?}", field.name());
+        }
+    }
+
+    fn record_str(&mut self, field: &Field, value: &str) {
+        if field.name() == "message" {
+            self.0.insert_str(0, value);
+        } else {
+            let _ = write!(self.0, " {}={value}", field.name());
+        }
+    }
+}
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for BusLogLayer {
+    fn on_event(&self, event: &tracing::Event<'_>, _ctx: Context<'_, S>) {
+        thread_local! {
+            static TEXT: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+        }
+        let meta = event.metadata();
+        let mut line = LogLine {
+            realtime_ns: crate::realtime_ns(),
+            line: meta.line().unwrap_or(0),
+            level: level(*meta.level()).to_wire(),
+            file: Text64::new(tail(meta.file().unwrap_or(""), Text64::CAPACITY)),
+            ..LogLine::default()
+        };
+        line.header.stamp_ns = crate::monotonic_ns();
+        TEXT.with_borrow_mut(|text| {
+            text.clear();
+            event.record(&mut Render(text));
+            line.message = Text256::new(text);
+        });
+        if queue().lines.try_send(line).is_err() {
+            queue().dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The thread that publishes the queued lines.
+struct Forwarder {
+    stop: Sender<()>,
+    thread: JoinHandle<()>,
+}
+
+fn forwarder() -> &'static Mutex<Option<Forwarder>> {
+    static FORWARDER: Mutex<Option<Forwarder>> = Mutex::new(None);
+    &FORWARDER
+}
+
+/// Starts publishing this process's log lines on `cfg`'s bus, named `process` (on a node of
+/// its own, `<process>.log`). A second call replaces nothing and returns Ok.
+pub fn start_forwarding(cfg: &BusConfig, process: &str) -> Result<(), BusError> {
+    let mut slot = forwarder()
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if slot.is_some() {
+        return Ok(());
+    }
+    let (stop, stopped) = bounded(1);
+    let (ready, started) = bounded(1);
+    let (cfg, name) = (cfg.clone(), Text32::new(process));
+    let node = format!("{process}.log");
+    let node_name = node.clone();
+    let thread = std::thread::Builder::new()
+        .name("log-forward".into())
+        .spawn(move || {
+            let opened = Bus::open(&cfg, &node).and_then(|bus| {
+                let publisher = bus.publisher(LOG_LINE)?;
+                Ok((bus, publisher))
+            });
+            match opened {
+                Ok((_bus, mut publisher)) => {
+                    let _ = ready.send(Ok(()));
+                    publish(&mut publisher, name, &stopped);
+                }
+                Err(e) => {
+                    let _ = ready.send(Err(e));
+                }
+            }
+        })
+        .map_err(|e| BusError::Node {
+            name: node_name,
+            source: Box::new(e),
+        })?;
+    let opened = started.recv().unwrap_or(Ok(()));
+    if opened.is_ok() {
+        *slot = Some(Forwarder { stop, thread });
+    } else {
+        let _ = thread.join();
+    }
+    opened
+}
+
+/// Publishes lines as they come until `stop`, then the rest; keeps the publisher a moment
+/// after a late line so the logger reads it (see [`crate::linger`]).
+fn publish(publisher: &mut crate::Publisher<LogLine>, name: Text32, stop: &Receiver<()>) {
+    let inbox = &queue().inbox;
+    let mut last_sent: Option<Instant> = None;
+    let mut send = |mut line: LogLine| {
+        line.process = name;
+        line.header.step = line.header.stamp_ns / shared_types::CONTROL_PERIOD_NS;
+        if publisher.send(line).is_ok() {
+            last_sent = Some(Instant::now());
+        }
+    };
+    loop {
+        select! {
+            recv(inbox) -> line => match line {
+                Ok(line) => send(line),
+                Err(_) => break,
+            },
+            recv(stop) -> _ => break,
+        }
+    }
+    while let Ok(line) = inbox.try_recv() {
+        send(line);
+    }
+    if let Some(t) = last_sent {
+        std::thread::sleep(crate::LINGER.saturating_sub(t.elapsed()));
+    }
+}
+
+/// Publishes what is still queued and stops the forwarding thread (its node closes). The
+/// end of [`crate::process_main`], after the process's last line.
+pub fn stop_forwarding() {
+    let taken = forwarder()
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    if let Some(f) = taken {
+        let _ = f.stop.send(());
+        let _ = f.thread.join();
+    }
+}
