@@ -6,7 +6,8 @@
 #   scripts/launch.sh [--config FILE] [--duration S] [--lockstep] [--no-build]
 #
 # Environment: LF_BIN_DIR (binaries to run; default target/release, built here unless
-# --no-build).
+# --no-build); LF_FEATURES (cargo features of that build, e.g. "logger/live
+# camera_tracker/v4l2" for the live view and a webcam).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=1
@@ -26,8 +27,9 @@ while [ $# -gt 0 ]; do
 done
 bindir=${LF_BIN_DIR:-$root/target/release}
 if [ "$build" = 1 ]; then
-    echo "launch.sh: building (cargo build --release)..." >&2
-    (cd "$root" && cargo build --release --workspace --bins --quiet)
+    features=(${LF_FEATURES:+--features "$LF_FEATURES"})
+    echo "launch.sh: building (cargo build --release${LF_FEATURES:+ --features $LF_FEATURES})..." >&2
+    (cd "$root" && cargo build --release --workspace --bins --quiet "${features[@]+"${features[@]}"}")
 fi
 [ -x "$bindir/launch" ] || { echo "launch.sh: the launcher is not built in $bindir" >&2; exit 2; }
 exec "$bindir/launch" --bin-dir "$bindir" "${config[@]+"${config[@]}"}" "${args[@]+"${args[@]}"}"

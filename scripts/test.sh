@@ -18,5 +18,11 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 cargo clippy -p camera_tracker --features v4l2 --quiet -- -D warnings
 # The fuzz targets (outside the workspace; scripts/fuzz.sh runs them) must keep compiling.
 cargo clippy --manifest-path fuzz/Cargo.toml --target-dir target --quiet -- -D warnings
+# The live view is behind a feature too: lint it, and run its test (a Foxglove WebSocket
+# client against the logger built with it) after the rest; the workspace's logger is built
+# again without it last, so the other tests' binaries stay the default build.
+cargo clippy -p logger --features live --all-targets --quiet -- -D warnings
 cargo build --workspace --bins --quiet
 cargo nextest run --workspace "$@"
+cargo nextest run -p logger --features live --test live --no-tests pass "$@"
+cargo build -p logger --quiet

@@ -21,7 +21,7 @@ mod writer;
 pub use error::LogError;
 pub use foxglove::{point2_json, POINT2_SCHEMA};
 pub use reader::{read_log, read_log_bytes, ChannelSummary, LogMessage, LogSummary};
-pub use writer::{ChannelId, LogWriter, RunMetadata};
+pub use writer::{ChannelId, ChannelInfo, LogWriter, RunMetadata};
 
 /// Name of the metadata record that describes the run.
 pub const RUN_METADATA: &str = "run";

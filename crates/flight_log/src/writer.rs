@@ -15,8 +15,21 @@ use crate::schema_name;
 pub type RunMetadata = BTreeMap<String, String>;
 
 /// A channel of an open log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ChannelId(u16);
+
+/// A channel as it was added: what a live view serves it as.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// The channel.
+    pub id: ChannelId,
+    /// Its topic.
+    pub topic: String,
+    /// Its schema's name.
+    pub schema_name: String,
+    /// Its JSON Schema.
+    pub schema: String,
+}
 
 /// Writes a flight log. Messages are rendered to JSON into a reused buffer, so a write does
 /// not allocate once the buffer has grown to the largest message.
@@ -25,6 +38,7 @@ pub struct LogWriter {
     writer: mcap::Writer<BufWriter<File>>,
     json: String,
     messages: u64,
+    channels: Vec<ChannelInfo>,
 }
 
 impl std::fmt::Debug for LogWriter {
@@ -64,6 +78,7 @@ impl LogWriter {
             writer,
             json: String::with_capacity(4096),
             messages: 0,
+            channels: Vec::new(),
         })
     }
 
@@ -146,7 +161,18 @@ impl LogWriter {
             .writer
             .add_channel(schema_id, topic, "json", meta)
             .map_err(|e| self.mcap_err(e))?;
+        self.channels.push(ChannelInfo {
+            id: ChannelId(id),
+            topic: topic.to_owned(),
+            schema_name: schema_name.to_owned(),
+            schema: schema.to_owned(),
+        });
         Ok(ChannelId(id))
+    }
+
+    /// Every channel added so far, in order.
+    pub fn channels(&self) -> &[ChannelInfo] {
+        &self.channels
     }
 
     /// Writes a metadata record.

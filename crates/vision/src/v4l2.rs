@@ -1,14 +1,17 @@
-//! [`V4l2Camera`]: a V4L2 webcam (feature `v4l2`) as a [`FrameSource`]: 640×480 YUYV by
-//! memory-mapped streaming I/O, converted to RGB8. The kernel ABI (videodev2.h, 64-bit) is
-//! written out here rather than generated, so the feature needs no system library or
-//! bindgen; the struct sizes are checked at compile time against the header's.
-//!
-//! MJPEG is not decoded: a camera that offers only MJPEG at the requested size is refused
-//! with an error saying so.
+//! [`V4l2Camera`]: a V4L2 webcam (feature `v4l2`) as a [`FrameSource`], by memory-mapped
+//! streaming I/O. The capture mode is negotiated: the camera's formats, sizes and frame
+//! intervals are enumerated and [`choose_mode`] picks YUYV or MJPEG at the asked size and
+//! rate (most webcams give 640×480 at 30 fps only as MJPEG), or refuses with what the
+//! camera offers. Frames are converted (YUYV) or decoded (MJPEG) to RGB8. The kernel ABI
+//! (videodev2.h, 64-bit) is written out here rather than generated, so the feature needs no
+//! system library or bindgen; the struct sizes are checked at compile time against the
+//! header's.
 
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
+use crate::camera_mode::{choose_mode, ChosenMode, FormatChoice, OfferedMode, PixelCoding};
+use crate::mjpeg::JpegDecoder;
 use crate::source::{FrameSource, SourceError, VideoFrame};
 
 const BUF_TYPE_VIDEO_CAPTURE: u32 = 1;
@@ -16,8 +19,8 @@ const MEMORY_MMAP: u32 = 1;
 const FIELD_NONE: u32 = 1;
 const CAP_VIDEO_CAPTURE: u32 = 0x1;
 const CAP_STREAMING: u32 = 0x0400_0000;
-/// fourcc 'YUYV'.
-const PIX_FMT_YUYV: u32 = u32::from_le_bytes(*b"YUYV");
+/// `v4l2_frmsizetypes` / `v4l2_frmivaltypes`: one value (the others: a range).
+const DISCRETE: u32 = 1;
 /// Buffers queued in the driver.
 const BUFFERS: u32 = 4;
 
@@ -112,7 +115,78 @@ impl Default for Format {
     }
 }
 
+/// `struct v4l2_fmtdesc`.
+#[repr(C)]
+#[derive(Default)]
+struct FmtDesc {
+    index: u32,
+    kind: u32,
+    flags: u32,
+    description: [u8; 32],
+    pixelformat: u32,
+    mbus_code: u32,
+    reserved: [u32; 3],
+}
+
+/// `struct v4l2_frmsizeenum`: `sizes` is the union (discrete: width, height; stepwise:
+/// min, max, step of the width, then of the height).
+#[repr(C)]
+#[derive(Default)]
+struct FrmSizeEnum {
+    index: u32,
+    pixel_format: u32,
+    kind: u32,
+    sizes: [u32; 6],
+    reserved: [u32; 2],
+}
+
+/// `struct v4l2_frmivalenum`: `ival` is the union (discrete: numerator, denominator;
+/// stepwise: min, max and step as fractions).
+#[repr(C)]
+#[derive(Default)]
+struct FrmIvalEnum {
+    index: u32,
+    pixel_format: u32,
+    width: u32,
+    height: u32,
+    kind: u32,
+    ival: [u32; 6],
+    reserved: [u32; 2],
+}
+
+/// `struct v4l2_streamparm` with its capture member (`struct v4l2_captureparm`).
+#[repr(C)]
+struct StreamParm {
+    kind: u32,
+    capability: u32,
+    capturemode: u32,
+    timeperframe: [u32; 2],
+    extendedmode: u32,
+    readbuffers: u32,
+    reserved: [u32; 4],
+    _rest: [u8; 200 - 40],
+}
+
+impl Default for StreamParm {
+    fn default() -> Self {
+        Self {
+            kind: BUF_TYPE_VIDEO_CAPTURE,
+            capability: 0,
+            capturemode: 0,
+            timeperframe: [0; 2],
+            extendedmode: 0,
+            readbuffers: 0,
+            reserved: [0; 4],
+            _rest: [0; 200 - 40],
+        }
+    }
+}
+
 // The kernel's sizes (x86-64 / aarch64), which the ioctl numbers below encode too.
+const _: () = assert!(std::mem::size_of::<FmtDesc>() == 64);
+const _: () = assert!(std::mem::size_of::<FrmSizeEnum>() == 44);
+const _: () = assert!(std::mem::size_of::<FrmIvalEnum>() == 52);
+const _: () = assert!(std::mem::size_of::<StreamParm>() == 204);
 const _: () = assert!(std::mem::size_of::<Capability>() == 104);
 const _: () = assert!(std::mem::size_of::<Format>() == 208);
 const _: () = assert!(std::mem::size_of::<RequestBuffers>() == 20);
@@ -122,7 +196,11 @@ const fn iowr(nr: u64, size: usize) -> u64 {
     (3 << 30) | ((size as u64) << 16) | (0x56 << 8) | nr
 }
 const VIDIOC_QUERYCAP: u64 = (2 << 30) | (104 << 16) | (0x56 << 8);
+const VIDIOC_ENUM_FMT: u64 = iowr(2, 64);
 const VIDIOC_S_FMT: u64 = iowr(5, 208);
+const VIDIOC_S_PARM: u64 = iowr(22, 204);
+const VIDIOC_ENUM_FRAMESIZES: u64 = iowr(74, 44);
+const VIDIOC_ENUM_FRAMEINTERVALS: u64 = iowr(75, 52);
 const VIDIOC_REQBUFS: u64 = iowr(8, 20);
 const VIDIOC_QUERYBUF: u64 = iowr(9, 88);
 const VIDIOC_QBUF: u64 = iowr(15, 88);
@@ -139,8 +217,8 @@ struct Mapping {
 pub struct V4l2Camera {
     path: PathBuf,
     fd: libc::c_int,
-    width: usize,
-    height: usize,
+    mode: ChosenMode,
+    decoder: JpegDecoder,
     maps: Vec<Mapping>,
     seq: u64,
 }
@@ -149,7 +227,7 @@ impl std::fmt::Debug for V4l2Camera {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("V4l2Camera")
             .field("path", &self.path)
-            .field("size", &(self.width, self.height))
+            .field("mode", &self.mode)
             .finish()
     }
 }
@@ -176,8 +254,16 @@ unsafe fn xioctl<T>(fd: libc::c_int, request: u64, arg: *mut T) -> libc::c_int {
 }
 
 impl V4l2Camera {
-    /// Opens `device` (e.g. `/dev/video0`) for `width × height` YUYV and starts streaming.
-    pub fn open(device: &Path, width: usize, height: usize) -> Result<Self, SourceError> {
+    /// Opens `device` (e.g. `/dev/video0`) for `width × height` at `fps` frames a second or
+    /// more in the `format` asked (`Auto`: YUYV if the camera gives the size and rate in it,
+    /// else MJPEG), and starts streaming. The error of a mode the camera lacks lists what it
+    /// offers.
+    pub fn open(
+        device: &Path,
+        (width, height): (usize, usize),
+        fps: f64,
+        format: FormatChoice,
+    ) -> Result<Self, SourceError> {
         let c = CString::new(device.as_os_str().as_encoded_bytes()).map_err(|_| {
             SourceError::Format {
                 path: device.to_owned(),
@@ -201,12 +287,26 @@ impl V4l2Camera {
         let mut cam = Self {
             path: device.to_owned(),
             fd,
-            width,
-            height,
+            mode: ChosenMode {
+                coding: PixelCoding::Yuyv,
+                width,
+                height,
+                interval: (1, 30),
+            },
+            decoder: JpegDecoder::default(),
             maps: Vec::new(),
             seq: 0,
         };
-        cam.set_format(device, width, height)?;
+        cam.check_capture(device)?;
+        let offer = cam.offer((width, height), fps);
+        cam.mode = choose_mode(&offer, (width, height), fps, format).map_err(|reason| {
+            SourceError::Format {
+                path: device.to_owned(),
+                reason,
+            }
+        })?;
+        cam.set_format(device)?;
+        cam.set_rate();
         cam.map_buffers(device)?;
         let mut kind = BUF_TYPE_VIDEO_CAPTURE as libc::c_int;
         // SAFETY: STREAMON takes the buffer type as an int.
@@ -216,12 +316,16 @@ impl V4l2Camera {
         Ok(cam)
     }
 
-    /// Checks that the device captures and streams, and sets `width × height` YUYV.
-    fn set_format(&self, device: &Path, width: usize, height: usize) -> Result<(), SourceError> {
-        let fd = self.fd;
+    /// The mode it captures in (format, size, frame interval as the driver set it).
+    pub fn mode(&self) -> ChosenMode {
+        self.mode
+    }
+
+    /// Checks that the device captures and streams.
+    fn check_capture(&self, device: &Path) -> Result<(), SourceError> {
         let mut cap = Capability::default();
         // SAFETY: QUERYCAP fills a v4l2_capability.
-        if unsafe { xioctl(fd, VIDIOC_QUERYCAP, &mut cap) } < 0 {
+        if unsafe { xioctl(self.fd, VIDIOC_QUERYCAP, &mut cap) } < 0 {
             return Err(os_error(device, "not a V4L2 device (VIDIOC_QUERYCAP)"));
         }
         let caps = if cap.device_caps != 0 {
@@ -235,29 +339,129 @@ impl V4l2Camera {
                 reason: "not a streaming video capture device".into(),
             });
         }
+        Ok(())
+    }
+
+    /// Every format the camera lists, at each of its sizes (a size range: `want`, if it
+    /// lies on it), with the frame intervals of each.
+    fn offer(&self, want: (usize, usize), want_fps: f64) -> Vec<OfferedMode> {
+        let mut offer = Vec::new();
+        for index in 0..256 {
+            let mut d = FmtDesc {
+                index,
+                kind: BUF_TYPE_VIDEO_CAPTURE,
+                ..Default::default()
+            };
+            // SAFETY: ENUM_FMT fills a v4l2_fmtdesc; it fails past the last format.
+            if unsafe { xioctl(self.fd, VIDIOC_ENUM_FMT, &mut d) } < 0 {
+                break;
+            }
+            for (width, height) in self.sizes(d.pixelformat, want) {
+                offer.push(OfferedMode {
+                    fourcc: d.pixelformat,
+                    width,
+                    height,
+                    intervals: self.intervals(d.pixelformat, (width, height), want_fps),
+                });
+            }
+        }
+        offer
+    }
+
+    fn sizes(&self, fourcc: u32, want: (usize, usize)) -> Vec<(usize, usize)> {
+        let mut sizes = Vec::new();
+        for index in 0..256 {
+            let mut e = FrmSizeEnum {
+                index,
+                pixel_format: fourcc,
+                ..Default::default()
+            };
+            // SAFETY: ENUM_FRAMESIZES fills a v4l2_frmsizeenum; it fails past the last.
+            if unsafe { xioctl(self.fd, VIDIOC_ENUM_FRAMESIZES, &mut e) } < 0 {
+                break;
+            }
+            if e.kind == DISCRETE {
+                sizes.push((e.sizes[0] as usize, e.sizes[1] as usize));
+                continue;
+            }
+            // A range (the only entry): the wanted size if it lies on it.
+            let [min_w, max_w, step_w, min_h, max_h, step_h] = e.sizes.map(|v| v as usize);
+            let on = |v: usize, min: usize, max: usize, step: usize| {
+                (min..=max).contains(&v) && (v - min).is_multiple_of(step.max(1))
+            };
+            if on(want.0, min_w, max_w, step_w) && on(want.1, min_h, max_h, step_h) {
+                sizes.push(want);
+            }
+            break;
+        }
+        sizes
+    }
+
+    fn intervals(&self, fourcc: u32, (w, h): (usize, usize), want_fps: f64) -> Vec<(u32, u32)> {
+        let mut out = Vec::new();
+        let asked = (1000, (want_fps * 1000.0).round() as u32);
+        for index in 0..256 {
+            let mut e = FrmIvalEnum {
+                index,
+                pixel_format: fourcc,
+                width: w as u32,
+                height: h as u32,
+                ..Default::default()
+            };
+            // SAFETY: ENUM_FRAMEINTERVALS fills a v4l2_frmivalenum; it fails past the last.
+            if unsafe { xioctl(self.fd, VIDIOC_ENUM_FRAMEINTERVALS, &mut e) } < 0 {
+                break;
+            }
+            if e.kind == DISCRETE {
+                out.push((e.ival[0], e.ival[1]));
+                continue;
+            }
+            // A range of intervals (the only entry): its ends, and the asked rate within it.
+            let (fastest, slowest) = ((e.ival[0], e.ival[1]), (e.ival[2], e.ival[3]));
+            let secs = |(n, d): (u32, u32)| f64::from(n) / f64::from(d.max(1));
+            out.extend([fastest, slowest]);
+            if (secs(fastest)..=secs(slowest)).contains(&(1.0 / want_fps)) {
+                out.push(asked);
+            }
+            break;
+        }
+        if out.is_empty() {
+            // A driver that lists no intervals sets none either: the rate is its own (what
+            // it delivers is in the frames' timestamps).
+            out.push(asked);
+        }
+        out
+    }
+
+    /// Sets the chosen format and size; the driver must take them as they are.
+    fn set_format(&self, device: &Path) -> Result<(), SourceError> {
+        let m = self.mode;
         let mut fmt = Format {
             kind: BUF_TYPE_VIDEO_CAPTURE,
             pix: PixFormat {
-                width: width as u32,
-                height: height as u32,
-                pixelformat: PIX_FMT_YUYV,
+                width: m.width as u32,
+                height: m.height as u32,
+                pixelformat: m.coding.fourcc(),
                 field: FIELD_NONE,
                 ..Default::default()
             },
             ..Default::default()
         };
         // SAFETY: S_FMT takes a v4l2_format.
-        if unsafe { xioctl(fd, VIDIOC_S_FMT, &mut fmt) } < 0 {
+        if unsafe { xioctl(self.fd, VIDIOC_S_FMT, &mut fmt) } < 0 {
             return Err(os_error(device, "setting the format (VIDIOC_S_FMT)"));
         }
-        if fmt.pix.pixelformat != PIX_FMT_YUYV
-            || fmt.pix.width as usize != width
-            || fmt.pix.height as usize != height
+        if fmt.pix.pixelformat != m.coding.fourcc()
+            || fmt.pix.width as usize != m.width
+            || fmt.pix.height as usize != m.height
         {
             return Err(SourceError::Format {
                 path: device.to_owned(),
                 reason: format!(
-                    "the camera offers {}×{} {:?}, not {width}×{height} YUYV (MJPEG is not decoded)",
+                    "the camera listed {:?} {}×{} but set {}×{} {:?}",
+                    m.coding,
+                    m.width,
+                    m.height,
                     fmt.pix.width,
                     fmt.pix.height,
                     String::from_utf8_lossy(&fmt.pix.pixelformat.to_le_bytes())
@@ -265,6 +469,22 @@ impl V4l2Camera {
             });
         }
         Ok(())
+    }
+
+    /// Asks for the chosen frame interval, and keeps the one the driver set (a driver
+    /// without the ioctl keeps its own rate).
+    fn set_rate(&mut self) {
+        let mut parm = StreamParm {
+            timeperframe: [self.mode.interval.0, self.mode.interval.1],
+            ..StreamParm::default()
+        };
+        // SAFETY: S_PARM takes a v4l2_streamparm.
+        if unsafe { xioctl(self.fd, VIDIOC_S_PARM, &mut parm) } == 0
+            && parm.timeperframe[0] != 0
+            && parm.timeperframe[1] != 0
+        {
+            self.mode.interval = (parm.timeperframe[0], parm.timeperframe[1]);
+        }
     }
 
     /// Requests the driver's buffers, maps each (read-only) and queues it.
@@ -361,7 +581,7 @@ impl FrameSource for V4l2Camera {
         if unsafe { xioctl(self.fd, VIDIOC_DQBUF, &mut buf) } < 0 {
             return Err(os_error(&self.path, "dequeueing a frame (VIDIOC_DQBUF)"));
         }
-        let (w, h) = (self.width, self.height);
+        let (w, h) = (self.mode.width, self.mode.height);
         let map = self
             .maps
             .get(buf.index as usize)
@@ -373,13 +593,26 @@ impl FrameSource for V4l2Camera {
         // SAFETY: the mapping is `map.len` readable bytes and the driver hands the buffer to
         // us until it is queued again below.
         let data = unsafe { std::slice::from_raw_parts(map.ptr as *const u8, used) };
-        frame.width = w;
-        frame.height = h;
-        frame.rgb.resize(w * h * 3, 0);
-        let complete = data.len() >= w * h * 2;
-        if complete {
-            yuyv_to_rgb(&data[..w * h * 2], &mut frame.rgb);
-        }
+        let decoded = match self.mode.coding {
+            PixelCoding::Yuyv if data.len() >= w * h * 2 => {
+                frame.width = w;
+                frame.height = h;
+                frame.rgb.resize(w * h * 3, 0);
+                yuyv_to_rgb(&data[..w * h * 2], &mut frame.rgb);
+                Ok(())
+            }
+            PixelCoding::Yuyv => Err(format!("short frame: {used} of {} bytes", w * h * 2)),
+            PixelCoding::Mjpeg => self.decoder.decode(data, frame).and_then(|()| {
+                if (frame.width, frame.height) == (w, h) {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "a {}×{} JPEG frame from a {w}×{h} stream",
+                        frame.width, frame.height
+                    ))
+                }
+            }),
+        };
         // Capture time on the monotonic clock (the driver's timestamps usually are).
         frame.stamp_ns =
             buf.timestamp.tv_sec as u64 * 1_000_000_000 + buf.timestamp.tv_usec as u64 * 1000;
@@ -389,12 +622,10 @@ impl FrameSource for V4l2Camera {
         if unsafe { xioctl(self.fd, VIDIOC_QBUF, &mut buf) } < 0 {
             return Err(os_error(&self.path, "requeueing a frame (VIDIOC_QBUF)"));
         }
-        if !complete {
-            return Err(SourceError::Format {
-                path: self.path.clone(),
-                reason: format!("short frame: {used} of {} bytes", w * h * 2),
-            });
-        }
+        decoded.map_err(|reason| SourceError::Format {
+            path: self.path.clone(),
+            reason,
+        })?;
         Ok(true)
     }
 }

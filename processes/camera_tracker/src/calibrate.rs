@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use vision::{hsv_mask, propose, FrameSource, Proposal, RawReplay, Region, VideoFrame, Y4mReplay};
+use vision::{hsv_mask, propose, Proposal, Region, VideoFrame};
 
-use crate::config::{SourceConfig, TrackerProcessConfig};
+use crate::config::TrackerProcessConfig;
+use crate::source::{open_source, OpenedSource};
 
 /// What to calibrate on.
 #[derive(Debug, Clone)]
@@ -34,27 +35,11 @@ pub fn parse_region(text: &str) -> anyhow::Result<Region> {
 
 /// Reads up to `n` frames of the mission's source.
 fn read_frames(cfg: &TrackerProcessConfig, n: usize) -> anyhow::Result<Vec<VideoFrame>> {
-    let mut src: Box<dyn FrameSource> = match &cfg.source {
-        SourceConfig::Y4m { path } => Box::new(Y4mReplay::open(path)?),
-        SourceConfig::Raw {
-            path,
-            width,
-            height,
-            timestamps,
-        } => Box::new(RawReplay::open(path, *width, *height, timestamps)?),
-        #[cfg(feature = "v4l2")]
-        SourceConfig::V4l2(cam) => Box::new(
-            vision::V4l2Camera::open(&cam.device, cam.width, cam.height)
-                .context("opening the camera")?,
-        ),
-        #[cfg(not(feature = "v4l2"))]
-        SourceConfig::V4l2(_) => bail!(
-            "calibrating on a webcam needs V4L2 support; build with \
-             `cargo build --release -p camera_tracker --features v4l2`"
-        ),
-        SourceConfig::Shm => bail!(
+    let mut src = match open_source(&cfg.source)? {
+        OpenedSource::Live(src) | OpenedSource::Recording(src) => src,
+        OpenedSource::Shm => bail!(
             "camera_tracker.source is shared memory: calibrate reads a camera or a \
-             recording (a y4m or raw source)"
+             recording (a y4m, mjpeg or raw source)"
         ),
     };
     let mut frames = Vec::new();

@@ -8,7 +8,7 @@ use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
 use vision::TrackerConfig;
 
-/// A V4L2 webcam (`kind = "v4l2"`), YUYV (needs the `v4l2` feature).
+/// A V4L2 webcam (`kind = "v4l2"`; needs the `v4l2` feature), YUYV or MJPEG.
 #[serde_inline_default]
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -21,6 +21,13 @@ pub struct V4l2Source {
     /// Frame height.
     #[serde_inline_default(shared_types::IMAGE_HEIGHT_PX as usize)]
     pub height: usize,
+    /// Frames a second at least.
+    #[serde_inline_default(30.0)]
+    pub fps: f64,
+    /// `auto` (YUYV if the camera gives the size and rate in it, else MJPEG), `yuyv` or
+    /// `mjpeg`.
+    #[serde(default)]
+    pub format: vision::FormatChoice,
 }
 
 /// Where frames come from.
@@ -33,6 +40,13 @@ pub enum SourceConfig {
     Y4m {
         /// The file, relative to the mission file.
         path: PathBuf,
+    },
+    /// A recorded MJPEG stream (JPEG images back to back, as a webcam gives them).
+    Mjpeg {
+        /// The file, relative to the mission file.
+        path: PathBuf,
+        /// The rate it was captured at (frames are stamped `1/fps` apart).
+        fps: f64,
     },
     /// A V4L2 webcam.
     V4l2(V4l2Source),
@@ -70,13 +84,25 @@ impl TrackerProcessConfig {
         let mut cfg: TrackerProcessConfig = mission.section("camera_tracker")?;
         match &mut cfg.source {
             SourceConfig::Shm | SourceConfig::V4l2(_) => {}
-            SourceConfig::Y4m { path } => *path = mission.resolve(path),
+            SourceConfig::Y4m { path } | SourceConfig::Mjpeg { path, .. } => {
+                *path = mission.resolve(path);
+            }
             SourceConfig::Raw {
                 path, timestamps, ..
             } => {
                 *path = mission.resolve(path);
                 *timestamps = mission.resolve(timestamps);
             }
+        }
+        let fps = match &cfg.source {
+            SourceConfig::V4l2(V4l2Source { fps, .. }) | SourceConfig::Mjpeg { fps, .. } => *fps,
+            _ => 1.0,
+        };
+        if !(fps.is_finite() && fps > 0.0 && fps <= 240.0) {
+            bail!(mission.invalid(
+                "camera_tracker.source.fps",
+                "must be in (0, 240] frames a second"
+            ));
         }
         if !(cfg.replay_speed.is_finite() && cfg.replay_speed >= 0.0) {
             bail!(mission.invalid("camera_tracker.replay_speed", "must be a number >= 0"));
@@ -115,11 +141,24 @@ mod tests {
             (shared_types::IMAGE_WIDTH_PX, shared_types::IMAGE_HEIGHT_PX)
         );
         assert_eq!(cfg.replay_speed, 1.0);
+        assert_eq!((cam.fps, cam.format), (30.0, vision::FormatChoice::Auto));
         let err = parse(
-            "[camera_tracker]\nsource = { kind = \"v4l2\", device = \"/dev/video0\", fps = 30 }\n",
+            "[camera_tracker]\nsource = { kind = \"v4l2\", device = \"/dev/video0\", exposure = 30 }\n",
         )
         .unwrap_err();
-        assert!(format!("{err:#}").contains("fps"), "{err:#}");
+        assert!(format!("{err:#}").contains("exposure"), "{err:#}");
+        let err = parse(
+            "[camera_tracker]\nsource = { kind = \"v4l2\", device = \"/dev/video0\", format = \"h264\" }\n",
+        )
+        .unwrap_err();
+        assert!(format!("{err:#}").contains("h264"), "{err:#}");
+        let err =
+            parse("[camera_tracker]\nsource = { kind = \"mjpeg\", path = \"a.mjpeg\", fps = 0 }\n")
+                .unwrap_err();
+        assert!(
+            format!("{err:#}").contains("camera_tracker.source.fps"),
+            "{err:#}"
+        );
     }
 
     #[test]

@@ -6,18 +6,16 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-#[cfg(not(feature = "v4l2"))]
-use anyhow::bail;
-use anyhow::Context;
 use runtime::{
     FramePublisher, FrameSubscriber, HealthReporter, LoopStats, ProcessContext, Publisher,
 };
 use shared_types::topics::PAYLOAD_OBSERVATION;
 use shared_types::{FrameHeader, PayloadObservation, PixelFormat, ProcessState, MAX_FRAME_BYTES};
-use vision::{FrameSource, RawReplay, VideoFrame, Y4mReplay};
+use vision::{FrameSource, VideoFrame};
 
-use crate::config::{SourceConfig, TrackerProcessConfig, V4l2Source};
+use crate::config::TrackerProcessConfig;
 use crate::observer::{Frame, FrameObserver};
+use crate::source::{open_source, OpenedSource};
 
 struct Output {
     observer: FrameObserver,
@@ -65,8 +63,9 @@ impl Output {
 pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<ExitCode> {
     let (bus, shutdown) = (&ctx.bus, &ctx.shutdown);
     let period_ns = ctx.clock.period_ns();
-    let frames_out = match cfg.source {
-        SourceConfig::Shm => None,
+    let source = open_source(&cfg.source)?;
+    let frames_out = match source {
+        OpenedSource::Shm => None,
         _ => Some(FramePublisher::create(bus)?),
     };
     let mut out = Output {
@@ -80,75 +79,11 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
     };
     out.health
         .report(&mut out.stats, ProcessState::Running, 0)?;
-    match &cfg.source {
-        SourceConfig::Shm => {
-            let frames = FrameSubscriber::create(bus)?;
-            let mut failure = None;
-            while !shutdown.requested() && failure.is_none() {
-                frames.wait_wakeup(Duration::from_millis(50))?;
-                // The heartbeat also while no frame comes (the watchdog listens for it), at
-                // the tick of now.
-                let tick = runtime::monotonic_ns() / period_ns;
-                out.health
-                    .maybe_report(&mut out.stats, ProcessState::Running, tick)?;
-                while frames.receive(|h, pixels| {
-                    let (w, hgt) = (h.width_px as usize, h.height_px as usize);
-                    if PixelFormat::from_wire(h.format) != Some(PixelFormat::Rgb8)
-                        || pixels.len() != w * hgt * 3
-                    {
-                        out.bad_frames += 1;
-                        return;
-                    }
-                    let frame = Frame {
-                        seq: h.frame_seq,
-                        stamp_ns: h.header.stamp_ns,
-                        width: w,
-                        height: hgt,
-                        rgb: pixels,
-                    };
-                    if let Err(e) = out.frame(&frame) {
-                        failure = Some(e);
-                    }
-                })? {}
-            }
-            if let Some(e) = failure {
-                return Err(e);
-            }
-        }
-        #[cfg(feature = "v4l2")]
-        SourceConfig::V4l2(V4l2Source {
-            device,
-            width,
-            height,
-        }) => {
-            let src =
-                vision::V4l2Camera::open(device, *width, *height).context("opening the camera")?;
-            // A live camera: frames are tracked as they come, never paced.
-            live(src, &mut out, shutdown)?;
-        }
-        #[cfg(not(feature = "v4l2"))]
-        SourceConfig::V4l2(V4l2Source {
-            device,
-            width,
-            height,
-        }) => bail!(
-            "camera_tracker.source: {} at {width}×{height} needs V4L2 support; build with \
-             `cargo build --release -p camera_tracker --features v4l2`",
-            device.display()
-        ),
-        SourceConfig::Y4m { path } => {
-            let src = Y4mReplay::open(path).context("opening the replay")?;
-            replay(src, cfg.replay_speed, &mut out, shutdown)?;
-        }
-        SourceConfig::Raw {
-            path,
-            width,
-            height,
-            timestamps,
-        } => {
-            let src =
-                RawReplay::open(path, *width, *height, timestamps).context("opening the replay")?;
-            replay(src, cfg.replay_speed, &mut out, shutdown)?;
+    match source {
+        OpenedSource::Shm => shared_frames(&mut out, ctx)?,
+        OpenedSource::Live(mut src) => live(src.as_mut(), &mut out, shutdown)?,
+        OpenedSource::Recording(mut src) => {
+            replay(src.as_mut(), cfg.replay_speed, &mut out, shutdown)?;
         }
     }
     let _ = out.health.report(&mut out.stats, ProcessState::Stopping, 0);
@@ -161,10 +96,48 @@ pub fn run(cfg: &TrackerProcessConfig, ctx: &ProcessContext) -> anyhow::Result<E
     Ok(ExitCode::SUCCESS)
 }
 
+/// Tracks the frame service's frames (the simulator's, or another producer's) as they come.
+fn shared_frames(out: &mut Output, ctx: &ProcessContext) -> anyhow::Result<()> {
+    let (bus, shutdown) = (&ctx.bus, &ctx.shutdown);
+    let period_ns = ctx.clock.period_ns();
+    let frames = FrameSubscriber::create(bus)?;
+    let mut failure = None;
+    while !shutdown.requested() && failure.is_none() {
+        frames.wait_wakeup(Duration::from_millis(50))?;
+        // The heartbeat also while no frame comes (the watchdog listens for it), at
+        // the tick of now.
+        let tick = runtime::monotonic_ns() / period_ns;
+        out.health
+            .maybe_report(&mut out.stats, ProcessState::Running, tick)?;
+        while frames.receive(|h, pixels| {
+            let (w, hgt) = (h.width_px as usize, h.height_px as usize);
+            if PixelFormat::from_wire(h.format) != Some(PixelFormat::Rgb8)
+                || pixels.len() != w * hgt * 3
+            {
+                out.bad_frames += 1;
+                return;
+            }
+            let frame = Frame {
+                seq: h.frame_seq,
+                stamp_ns: h.header.stamp_ns,
+                width: w,
+                height: hgt,
+                rgb: pixels,
+            };
+            if let Err(e) = out.frame(&frame) {
+                failure = Some(e);
+            }
+        })? {}
+    }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    Ok(())
+}
+
 /// Tracks a live source's frames as they arrive, stamped with their capture time.
-#[cfg(feature = "v4l2")]
 fn live(
-    mut src: impl FrameSource,
+    src: &mut dyn FrameSource,
     out: &mut Output,
     shutdown: &runtime::Shutdown,
 ) -> anyhow::Result<()> {
@@ -184,7 +157,7 @@ fn live(
 /// Plays a recorded source: frames are stamped on the monotonic clock as they are
 /// replayed (the recorded spacing kept at `speed` 1).
 fn replay(
-    mut src: impl FrameSource,
+    src: &mut dyn FrameSource,
     speed: f64,
     out: &mut Output,
     shutdown: &runtime::Shutdown,

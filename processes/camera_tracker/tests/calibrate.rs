@@ -1,12 +1,13 @@
-//! `camera_tracker calibrate` on a recording of rendered frames: the TOML it prints tracks
-//! the payload, the preview is a PNG, and a source it cannot read is a clear error.
+//! `camera_tracker calibrate` on a recording of rendered frames (raw RGB, or MJPEG as a
+//! webcam records it): the TOML it prints tracks the payload, the preview is a PNG, and a
+//! source it cannot read is a clear error.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::process::Command;
 
 use nalgebra::Vector3;
 use sim::{Camera, CameraParams, FrameRenderer, NoiseStreams, RenderParams};
-use vision::{BlobTracker, HsvRange, TrackerConfig};
+use vision::{BlobTracker, FrameSource, HsvRange, MjpegReplay, TrackerConfig, VideoFrame};
 
 const TRACKER: &str = env!("CARGO_BIN_EXE_camera_tracker");
 
@@ -100,4 +101,84 @@ fn the_printed_bounds_track_the_payload_of_the_recording_they_came_from() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--region"));
+}
+
+/// Three rendered frames of the payload at different places, with where it is in each.
+fn rendered() -> Vec<(Vec<u8>, sim::Blob)> {
+    let mut r = FrameRenderer::new(
+        RenderParams::default(),
+        Camera::new(CameraParams::default()),
+        &NoiseStreams::new(5),
+    );
+    [
+        Vector3::new(0.1, 0.0, 1.0),
+        Vector3::new(-0.3, 0.3, 1.1),
+        Vector3::new(0.4, -0.4, 0.8),
+    ]
+    .iter()
+    .map(|p| {
+        let (frame, blob) = r.render(p);
+        (frame.rgb.clone(), blob.unwrap())
+    })
+    .collect()
+}
+
+fn calibrate(mission: &std::path::Path) -> HsvRange {
+    let out = Command::new(TRACKER)
+        .arg("calibrate")
+        .arg("--config")
+        .arg(mission)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table: toml::Table = toml::from_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    table["camera_tracker"]["tracker"]["hsv"]
+        .clone()
+        .try_into()
+        .unwrap()
+}
+
+#[test]
+fn an_mjpeg_recording_calibrates_too_and_its_bounds_track_its_decoded_frames() {
+    let tmp = harness::TempDir::new("calibrate_mjpeg").unwrap();
+    let frames = rendered();
+    let mut stream = Vec::new();
+    for (rgb, _) in &frames {
+        jpeg_encoder::Encoder::new(&mut stream, 85)
+            .encode(rgb, 640, 480, jpeg_encoder::ColorType::Rgb)
+            .unwrap();
+    }
+    let clip = tmp.path().join("clip.mjpeg");
+    std::fs::write(&clip, &stream).unwrap();
+    let mission = tmp.path().join("mission.toml");
+    std::fs::write(
+        &mission,
+        "[camera_tracker]\nsource = { kind = \"mjpeg\", path = \"clip.mjpeg\", fps = 30 }\n",
+    )
+    .unwrap();
+    let hsv = calibrate(&mission);
+    let mut tracker = BlobTracker::new(TrackerConfig {
+        hsv,
+        ..Default::default()
+    });
+    let mut src = MjpegReplay::open(&clip, 30.0).unwrap();
+    let mut frame = VideoFrame::default();
+    for (_, truth) in &frames {
+        assert!(src.next_frame(&mut frame).unwrap());
+        let d = tracker
+            .detect(&frame.rgb, frame.width, frame.height)
+            .expect("payload found in the decoded frame");
+        assert!(
+            (d.u_px - truth.u_px).abs() < 1.0 && (d.v_px - truth.v_px).abs() < 1.0,
+            "{hsv:?}: ({:.2}, {:.2}) vs ({:.2}, {:.2})",
+            d.u_px,
+            d.v_px,
+            truth.u_px,
+            truth.v_px
+        );
+    }
 }

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use flight_log::LogWriter;
 use logger::foxglove_view::ImageSampling;
-use logger::log_queue::{ImageFormat, LogQueue};
+use logger::log_queue::{LogQueue, WriterOptions};
 use logger::sink::SinkBuilder;
 use runtime::{Bus, BusConfig};
 use shared_types::topics::PAYLOAD_OBSERVATION;
@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             std::thread::sleep(period);
         }
     });
-    let mut queue = LogQueue::spawn_gated(log, 1024, ImageFormat::default(), Some(gate))?;
+    let mut queue = LogQueue::spawn_gated(log, 1024, WriterOptions::default(), Some(gate))?;
     let mut publisher = bus.publisher(PAYLOAD_OBSERVATION)?;
     let since_ns = runtime::monotonic_ns();
     let start = Instant::now();

@@ -9,6 +9,8 @@ use std::thread::JoinHandle;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use flight_log::{ChannelId, LogError, LogWriter, RunMetadata};
+
+use crate::live::LiveView;
 use shared_types::WireMessage;
 
 /// Messages the queue holds by default: about 35 s of every topic at its nominal rate
@@ -19,20 +21,23 @@ pub const QUEUE_MESSAGES: usize = 4096;
 /// message queue's bound would let a stalled disk hold a gigabyte of them.
 pub const IMAGES_IN_FLIGHT: usize = 16;
 
-/// How the writer encodes camera images.
-#[derive(Debug, Clone)]
-pub struct ImageFormat {
+/// How the writer encodes camera images, and where else it sends what it writes.
+#[derive(Debug)]
+pub struct WriterOptions {
     /// JPEG quality, 1–100.
     pub jpeg_quality: u8,
     /// The camera's name in each image (`frame_id`).
     pub frame_id: String,
+    /// The live view: every message written goes to it too.
+    pub live: Option<LiveView>,
 }
 
-impl Default for ImageFormat {
+impl Default for WriterOptions {
     fn default() -> Self {
         Self {
             jpeg_quality: 75,
             frame_id: "camera".into(),
+            live: None,
         }
     }
 }
@@ -88,13 +93,13 @@ struct WriterPorts {
     recycle: Sender<String>,
     recycle_images: Sender<Vec<u8>>,
     gate: Option<Receiver<()>>,
-    format: ImageFormat,
+    options: WriterOptions,
 }
 
 impl LogQueue {
     /// Moves `log` into a writer thread behind a queue of `capacity` messages.
-    pub fn spawn(log: LogWriter, capacity: usize, format: ImageFormat) -> std::io::Result<Self> {
-        Self::spawn_gated(log, capacity, format, None)
+    pub fn spawn(log: LogWriter, capacity: usize, options: WriterOptions) -> std::io::Result<Self> {
+        Self::spawn_gated(log, capacity, options, None)
     }
 
     /// [`LogQueue::spawn`], the writer taking one token from `gate` before each record it
@@ -103,7 +108,7 @@ impl LogQueue {
     pub fn spawn_gated(
         log: LogWriter,
         capacity: usize,
-        format: ImageFormat,
+        options: WriterOptions,
         gate: Option<Receiver<()>>,
     ) -> std::io::Result<Self> {
         let capacity = capacity.max(1);
@@ -120,7 +125,7 @@ impl LogQueue {
             recycle,
             recycle_images,
             gate,
-            format,
+            options,
         };
         let thread = std::thread::Builder::new()
             .name("log-writer".into())
@@ -260,7 +265,7 @@ impl LogQueue {
 
 /// The writer thread: every record in order until the queue closes or a write fails.
 fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
-    let mut encoder = flight_log::foxglove::ImageEncoder::new(ports.format.jpeg_quality);
+    let mut encoder = flight_log::foxglove::ImageEncoder::new(ports.options.jpeg_quality);
     let mut image_json = String::new();
     loop {
         // A stalled disk takes nothing off the queue until its token comes (a closed gate:
@@ -286,6 +291,9 @@ fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
                     log_time_ns,
                     publish_time_ns,
                 );
+                if let Some(live) = &ports.options.live {
+                    live.log(channel, json.as_bytes(), log_time_ns);
+                }
                 let _ = ports.recycle.try_send(json);
                 r
             }
@@ -303,18 +311,23 @@ fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
                     &rgb,
                     size,
                     stamp_ns,
-                    &ports.format.frame_id,
+                    &ports.options.frame_id,
                     &mut image_json,
                 );
                 let _ = ports.recycle_images.try_send(rgb);
                 match encoded {
-                    Ok(()) => log.write_json(
-                        channel,
-                        image_json.as_bytes(),
-                        sequence,
-                        log_time_ns,
-                        publish_time_ns,
-                    ),
+                    Ok(()) => {
+                        if let Some(live) = &ports.options.live {
+                            live.log(channel, image_json.as_bytes(), log_time_ns);
+                        }
+                        log.write_json(
+                            channel,
+                            image_json.as_bytes(),
+                            sequence,
+                            log_time_ns,
+                            publish_time_ns,
+                        )
+                    }
                     // A frame that cannot be encoded is skipped, not the end of the log.
                     Err(e) => {
                         tracing::warn!("{e}");

@@ -15,7 +15,8 @@ use serde_inline_default::serde_inline_default;
 use shared_types::ProcessState;
 
 use crate::foxglove_view::ImageSampling;
-use crate::log_queue::{ImageFormat, LogQueue, WriterEnd, QUEUE_MESSAGES};
+use crate::live::LiveView;
+use crate::log_queue::{LogQueue, WriterEnd, WriterOptions, QUEUE_MESSAGES};
 use crate::loss::TopicLoss;
 use crate::sink::{FrameSink, SinkBuilder, Sinks, TopicSink};
 
@@ -46,6 +47,10 @@ pub struct LoggerConfig {
     /// JPEG quality of the logged images, 1–100.
     #[serde_inline_default(75)]
     pub jpeg_quality: u8,
+    /// Serve the log's channels live to the Foxglove app on this address
+    /// (`"127.0.0.1:8765"`; needs the `live` feature). None by default.
+    #[serde(default)]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 impl LoggerConfig {
@@ -76,6 +81,16 @@ impl LoggerConfig {
         if !(1..=100).contains(&cfg.jpeg_quality) {
             return Err(mission
                 .invalid("logger.jpeg_quality", "JPEG qualities are 1..=100")
+                .into());
+        }
+        if cfg.live.is_some() && !cfg!(feature = "live") {
+            return Err(mission
+                .invalid(
+                    "logger.live",
+                    "this logger was built without the live view; build it with \
+                     `cargo build --release -p logger --features live` (or \
+                     LF_FEATURES=logger/live scripts/launch.sh)",
+                )
                 .into());
         }
         if !(1..=19).contains(&cfg.compression_level) {
@@ -164,11 +179,23 @@ pub fn run(
     std::fs::rename(&part, output)
         .with_context(|| format!("renaming {} to {}", part.display(), output.display()))?;
     log.renamed(output);
-    let format = ImageFormat {
-        jpeg_quality: cfg.jpeg_quality,
-        ..ImageFormat::default()
+    let live = match cfg.live {
+        Some(address) => {
+            let live = LiveView::start(address, log.channels())?;
+            println!(
+                "live view: ws://{} (Foxglove: Open connection → Foxglove WebSocket)",
+                live.address()
+            );
+            Some(live)
+        }
+        None => None,
     };
-    let mut queue = LogQueue::spawn(log, cfg.queue_messages, format)
+    let options = WriterOptions {
+        jpeg_quality: cfg.jpeg_quality,
+        live,
+        ..WriterOptions::default()
+    };
+    let mut queue = LogQueue::spawn(log, cfg.queue_messages, options)
         .context("starting the log's writer thread")?;
     let (prefix, since_ns) = (&bus.prefix(), runtime::monotonic_ns());
     let mut health = HealthReporter::new(bus, "logger")?;

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use flight_log::{LogWriter, RunMetadata};
-use logger::log_queue::{ImageFormat, LogQueue};
+use logger::log_queue::{LogQueue, WriterOptions};
 use shared_types::topics::VELOCITY_COMMAND;
 use shared_types::{VelocityCommand, WireMessage};
 
@@ -30,7 +30,7 @@ fn a_stalled_disk_drops_what_the_queue_cannot_hold_and_the_log_holds_the_rest_in
     let (tokens, gate) = crossbeam_channel::unbounded();
     let capacity = 8;
     let mut queue =
-        LogQueue::spawn_gated(log, capacity, ImageFormat::default(), Some(gate)).unwrap();
+        LogQueue::spawn_gated(log, capacity, WriterOptions::default(), Some(gate)).unwrap();
     // The disk is stalled: no token, nothing taken off the queue.
     let accepted: Vec<u64> = (0..200u64)
         .filter(|&seq| queue.message(channel, &command(seq), seq))
@@ -70,7 +70,7 @@ fn a_writer_that_keeps_up_loses_nothing() {
         .unwrap();
     // A queue longer than the burst and its flushes: nothing can be dropped, however slow
     // the thread starts.
-    let mut queue = LogQueue::spawn(log, 600, ImageFormat::default()).unwrap();
+    let mut queue = LogQueue::spawn(log, 600, WriterOptions::default()).unwrap();
     for seq in 0..500 {
         assert!(queue.message(channel, &command(seq), seq));
         if seq % 100 == 99 {

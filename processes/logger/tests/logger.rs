@@ -354,6 +354,33 @@ fn a_bad_config_stops_the_logger_with_an_error_naming_file_and_key() {
     );
 }
 
+/// A live view asked of a logger built without it is refused before anything starts, with
+/// the command that builds it.
+#[cfg(not(feature = "live"))]
+#[test]
+fn a_live_view_without_the_feature_is_refused_with_the_command_that_builds_it() {
+    let tmp = TempDir::new("logger_nolive").unwrap();
+    let domain = harness::DomainGuard::new("logger_nolive");
+    let mission = write_mission(
+        tmp.path(),
+        domain.prefix(),
+        "[logger]\ndir = \"logs\"\nflush_period_s = 1.0\nlive = \"127.0.0.1:0\"\n",
+    )
+    .unwrap();
+    let out = Command::new(LOGGER)
+        .arg("--config")
+        .arg(&mission)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("logger.live") && err.contains("--features live"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("logs").exists());
+}
+
 /// Room the full-disk test leaves the log file beyond its size once the logger runs: a few
 /// flushes.
 const ROOM_BYTES: u64 = 16 * 1024;
