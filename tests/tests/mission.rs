@@ -154,16 +154,26 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     assert!(mean < 40.0, "mean tracking error {mean:.1} px");
 
-    // The same seed: identical payloads (wall-clock fields aside: health and plan time).
+    // The same seed: identical payloads (wall-clock fields aside: health, plan time and the
+    // processes' log lines).
     let b = DomainGuard::new("mission_b");
     let (again, _) = fly(&mission(tmp.path(), b.prefix(), &model, 60.0, ""));
     let strip = |m: &[(String, serde_json::Value)]| -> Vec<(String, serde_json::Value)> {
         m.iter()
-            .filter(|(t, _)| t != "latent_flight/health")
+            .filter(|(t, _)| {
+                ![
+                    "latent_flight/health",
+                    "latent_flight/log",
+                    flight_log::foxglove::LOG_CHANNEL.topic,
+                ]
+                .contains(&t.as_str())
+            })
             .map(|(t, v)| {
                 let mut v = v.clone();
                 if let Some(o) = v.as_object_mut() {
                     o.remove("plan_time_ms");
+                    // The derived channels' wall-clock stamp.
+                    o.remove("timestamp");
                 }
                 (t.clone(), v)
             })
@@ -177,6 +187,9 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
         "latent_flight/velocity_command",
         "latent_flight/latent_estimate",
         "latent_flight/sim_ground_truth",
+        // The logger's derived plot channel pairs each tick's waypoints with its
+        // observation, whatever order it drained them in.
+        flight_log::foxglove::TRACKING_ERROR_CHANNEL.topic,
     ] {
         let pick = |m: &[(String, serde_json::Value)]| {
             m.iter()

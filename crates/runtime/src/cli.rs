@@ -74,16 +74,16 @@ impl ProcessArgs {
         let seed = mission.launch()?.seed;
         let shutdown = crate::shutdown::Shutdown::install()?;
         let bus = crate::bus::Bus::open(&bus_cfg, name)?;
-        // The process's log lines go into the flight log too; without them it still flies.
-        if let Err(e) = crate::log_forward::start_forwarding(&bus_cfg, name) {
-            tracing::warn!("log lines stay on stderr only: {e}");
-        }
         // A process restarted after a crash (or kill -9) finds its predecessor's node: reclaim
         // its ports so publishers and subscribers of the run do not count a dead peer.
         match bus.cleanup_dead_nodes() {
             Ok(dead) if !dead.is_empty() => tracing::warn!(?dead, "cleaned up dead nodes"),
             Ok(_) => {}
             Err(e) => tracing::warn!("looking for dead nodes: {e}"),
+        }
+        // The process's log lines go into the flight log too; without them it still flies.
+        if let Err(e) = crate::log_forward::start_forwarding(&bus_cfg, name) {
+            tracing::warn!("log lines stay on stderr only: {e}");
         }
         Ok(ProcessContext {
             mission,

@@ -20,7 +20,6 @@ use tracing::field::{Field, Visit};
 use tracing_subscriber::layer::Context;
 
 use crate::bus::{Bus, BusConfig};
-use crate::error::BusError;
 
 /// Lines the queue holds: a process's start-up burst, and a second or so of a process that
 /// logs in a loop.
@@ -130,9 +129,12 @@ fn forwarder() -> &'static Mutex<Option<Forwarder>> {
     &FORWARDER
 }
 
-/// Starts publishing this process's log lines on `cfg`'s bus, named `process` (on a node of
-/// its own, `<process>.log`). A second call replaces nothing and returns Ok.
-pub fn start_forwarding(cfg: &BusConfig, process: &str) -> Result<(), BusError> {
+/// Starts publishing this process's log lines on `cfg`'s bus, named `process`, from a
+/// thread with a node of its own (`<process>.log`). Returns at once: a process's start (a
+/// restarted link's take-over among them) never waits for its logging; a node that cannot
+/// be opened is warned about (on stderr), and the lines stay there. A second call does
+/// nothing.
+pub fn start_forwarding(cfg: &BusConfig, process: &str) -> std::io::Result<()> {
     let mut slot = forwarder()
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -140,10 +142,8 @@ pub fn start_forwarding(cfg: &BusConfig, process: &str) -> Result<(), BusError> 
         return Ok(());
     }
     let (stop, stopped) = bounded(1);
-    let (ready, started) = bounded(1);
     let (cfg, name) = (cfg.clone(), Text32::new(process));
     let node = format!("{process}.log");
-    let node_name = node.clone();
     let thread = std::thread::Builder::new()
         .name("log-forward".into())
         .spawn(move || {
@@ -152,26 +152,12 @@ pub fn start_forwarding(cfg: &BusConfig, process: &str) -> Result<(), BusError> 
                 Ok((bus, publisher))
             });
             match opened {
-                Ok((_bus, mut publisher)) => {
-                    let _ = ready.send(Ok(()));
-                    publish(&mut publisher, name, &stopped);
-                }
-                Err(e) => {
-                    let _ = ready.send(Err(e));
-                }
+                Ok((_bus, mut publisher)) => publish(&mut publisher, name, &stopped),
+                Err(e) => tracing::warn!("log lines stay on stderr only: {e}"),
             }
-        })
-        .map_err(|e| BusError::Node {
-            name: node_name,
-            source: Box::new(e),
         })?;
-    let opened = started.recv().unwrap_or(Ok(()));
-    if opened.is_ok() {
-        *slot = Some(Forwarder { stop, thread });
-    } else {
-        let _ = thread.join();
-    }
-    opened
+    *slot = Some(Forwarder { stop, thread });
+    Ok(())
 }
 
 /// Publishes lines as they come until `stop`, then the rest; keeps the publisher a moment

@@ -52,6 +52,9 @@ struct LoggedFrame {
 /// subscriber buffers, so a frame and its observation always meet.
 const AWAITING: usize = 2 * shared_types::FRAME_BUFFER;
 
+/// Ticks of waypoints kept for their tracking error.
+const UNSCORED: usize = 4;
+
 /// The Foxglove channels' state: the latest of each input they are drawn from.
 #[derive(Debug)]
 pub struct FoxgloveView {
@@ -64,6 +67,9 @@ pub struct FoxgloveView {
     logged: VecDeque<LoggedFrame>,
     observations: VecDeque<PayloadObservation>,
     waypoints: Option<Waypoints>,
+    /// Waypoints whose tick's last observation may still come (the tracking error pairs
+    /// them, as `analyze` does).
+    unscored: VecDeque<Waypoints>,
     plan: Option<PlanDiagnostics>,
     latent: Option<LatentEstimate>,
     annotations: ImageAnnotations,
@@ -93,6 +99,7 @@ impl FoxgloveView {
             logged: VecDeque::with_capacity(AWAITING),
             observations: VecDeque::with_capacity(AWAITING),
             waypoints: None,
+            unscored: VecDeque::with_capacity(UNSCORED),
             plan: None,
             latent: None,
             annotations: ImageAnnotations::default(),
@@ -111,7 +118,11 @@ impl FoxgloveView {
             self.observation(o, queue, now_ns);
         } else if let Some(w) = msg.downcast_ref::<Waypoints>() {
             self.waypoints = Some(*w);
-            self.tracking_error(queue, now_ns);
+            if self.unscored.len() == UNSCORED {
+                self.unscored.pop_front();
+            }
+            self.unscored.push_back(*w);
+            self.score(queue, now_ns);
         } else if let Some(p) = msg.downcast_ref::<PlanDiagnostics>() {
             self.plan = Some(*p);
         } else if let Some(l) = msg.downcast_ref::<LatentEstimate>() {
@@ -137,6 +148,7 @@ impl FoxgloveView {
             self.observations.pop_front();
         }
         self.observations.push_back(*o);
+        self.score(queue, now_ns);
         if let Some(i) = self.logged.iter().position(|f| f.seq == o.frame_seq) {
             let frame = self.logged[i];
             self.logged.drain(..=i);
@@ -144,16 +156,33 @@ impl FoxgloveView {
         }
     }
 
-    fn tracking_error(&mut self, queue: &mut LogQueue, now_ns: u64) {
-        let (Some(w), Some(&o)) = (self.waypoints, self.observations.back()) else {
+    /// The tracking error of each tick whose observations are complete (one of a later tick
+    /// has come): its waypoints against its last observation, the pairing `analyze` scores,
+    /// so that a lockstep flight's channel is the same on every run whatever order the
+    /// topics were drained in.
+    fn score(&mut self, queue: &mut LogQueue, now_ns: u64) {
+        let Some(latest) = self.observations.back().map(|o| o.header.step) else {
             return;
         };
-        if let Some(e) = w.tracking_error_px(&o) {
+        while let Some(&w) = self.unscored.front() {
+            let step = w.header.step;
+            if latest <= step {
+                break;
+            }
+            self.unscored.pop_front();
+            let last = self
+                .observations
+                .iter()
+                .rev()
+                .find(|o| o.header.step == step);
+            let Some((o, e)) = last.and_then(|o| Some((o, w.tracking_error_px(o)?))) else {
+                continue;
+            };
             let stamp = self.wall(o.frame_stamp_ns);
             queue.rendered(
                 self.channels.tracking_error,
                 (w.header.seq as u32, now_ns, w.header.stamp_ns),
-                |out| foxglove::tracking_error_json(stamp, w.header.step, e, out),
+                |out| foxglove::tracking_error_json(stamp, step, e, out),
             );
         }
     }
@@ -172,7 +201,8 @@ impl FoxgloveView {
             return;
         }
         let period_ns = (1e9 / s.rate_hz) as u64;
-        // Half a frame early still counts, so 30 fps logged at 10 Hz keeps every third.
+        // A sixth of the period early still counts (half a frame of 30 fps at 10 Hz), so
+        // jitter in the frames' stamps does not skip one: 30 fps at 10 Hz keeps every third.
         self.next_image_ns = stamp.saturating_add(period_ns.saturating_sub(period_ns / 6));
         let factor = w.div_ceil(s.width_px.max(1)).max(1);
         let wall = self.wall(stamp);

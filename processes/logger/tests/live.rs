@@ -118,6 +118,7 @@ impl Camera {
             ..Default::default()
         };
         o.header.stamp_ns = stamp;
+        o.header.step = round;
         self.obs.send(o).unwrap();
         let mut w = Waypoints {
             count: 1,
@@ -126,6 +127,8 @@ impl Camera {
         };
         w.u_px[0] = 23.0;
         w.v_px[0] = 24.0;
+        // Scored once the next round's observation comes.
+        w.header.step = round;
         self.goals.send(w).unwrap();
         self.lines
             .send(LogLine {
