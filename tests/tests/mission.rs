@@ -154,11 +154,18 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     assert!(mean < 40.0, "mean tracking error {mean:.1} px");
 
-    // The same seed: identical payloads (wall-clock fields aside: health, plan time and the
-    // processes' log lines).
+    // The same seed: identical payloads.
     let b = DomainGuard::new("mission_b");
     let (again, _) = fly(&mission(tmp.path(), b.prefix(), &model, 60.0, ""));
-    let strip = |m: &[(String, serde_json::Value)]| -> Vec<(String, serde_json::Value)> {
+    assert_same_flight(&msgs, &again);
+}
+
+type Messages = [(String, serde_json::Value)];
+
+/// Two flights of one seed carry the same messages, wall-clock fields aside (health, plan
+/// time, the processes' log lines, the derived channels' stamps).
+fn assert_same_flight(a: &Messages, b: &Messages) {
+    let strip = |m: &Messages| -> Vec<(String, serde_json::Value)> {
         m.iter()
             .filter(|(t, _)| {
                 ![
@@ -172,14 +179,13 @@ fn a_lockstep_circle_holds_every_topic_one_command_per_tick_and_reproduces() {
                 let mut v = v.clone();
                 if let Some(o) = v.as_object_mut() {
                     o.remove("plan_time_ms");
-                    // The derived channels' wall-clock stamp.
                     o.remove("timestamp");
                 }
                 (t.clone(), v)
             })
             .collect()
     };
-    let (x, y) = (strip(&msgs), strip(&again));
+    let (x, y) = (strip(a), strip(b));
     assert_eq!(x.len(), y.len());
     // Compare in per-topic order (the logger interleaves topics as they arrive).
     for topic in [
