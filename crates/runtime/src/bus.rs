@@ -290,6 +290,12 @@ impl Bus {
     /// ports vanish from every service and a restarted process connects cleanly) and returns
     /// them.
     pub fn cleanup_dead_nodes(&self) -> Result<Vec<DeadNode>, BusError> {
+        self.cleanup_dead_nodes_except("")
+    }
+
+    /// [`Bus::cleanup_dead_nodes`], leaving the dead nodes whose name ends with `suffix`
+    /// (all are cleaned with an empty one) to someone else.
+    pub fn cleanup_dead_nodes_except(&self, suffix: &str) -> Result<Vec<DeadNode>, BusError> {
         let mut dead = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
             if let NodeState::Dead(view) = state {
@@ -298,6 +304,9 @@ impl Bus {
                     .as_ref()
                     .map(|d| d.name().to_string())
                     .unwrap_or_default();
+                if !suffix.is_empty() && name.ends_with(suffix) {
+                    return CallbackProgression::Continue;
+                }
                 let cleaned = view
                     .blocking_remove_stale_resources(Duration::from_millis(100))
                     .is_ok();

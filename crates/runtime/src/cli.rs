@@ -76,13 +76,16 @@ impl ProcessArgs {
         let bus = crate::bus::Bus::open(&bus_cfg, name)?;
         // A process restarted after a crash (or kill -9) finds its predecessor's node: reclaim
         // its ports so publishers and subscribers of the run do not count a dead peer.
-        match bus.cleanup_dead_nodes() {
+        // A predecessor's log forwarding node is its own forwarder's to clean, later.
+        match bus.cleanup_dead_nodes_except(crate::log_forward::NODE_SUFFIX) {
             Ok(dead) if !dead.is_empty() => tracing::warn!(?dead, "cleaned up dead nodes"),
             Ok(_) => {}
             Err(e) => tracing::warn!("looking for dead nodes: {e}"),
         }
         // The process's log lines go into the flight log too; without them it still flies.
-        if let Err(e) = crate::log_forward::start_forwarding(&bus_cfg, name) {
+        if let Err(e) =
+            crate::log_forward::start_forwarding(&bus_cfg, name, crate::log_forward::OPEN_DELAY)
+        {
             tracing::warn!("log lines stay on stderr only: {e}");
         }
         Ok(ProcessContext {

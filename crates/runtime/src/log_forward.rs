@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crossbeam_channel::{bounded, select, Receiver, Sender};
 use shared_types::topics::LOG_LINE;
@@ -129,12 +129,26 @@ fn forwarder() -> &'static Mutex<Option<Forwarder>> {
     &FORWARDER
 }
 
+/// The forwarding node's name: the process's, and this.
+pub const NODE_SUFFIX: &str = ".log";
+
+/// How long after a process's start its forwarding node opens (by default; the logger,
+/// which starts first and has nothing urgent, opens it at once). The start is a process's
+/// busiest moment, and for some its most urgent (a restarted link must hover the drone
+/// within half a second of its predecessor's last command): the node, and the cleanup of
+/// its dead predecessors, wait until it is over. What is logged meanwhile waits in the
+/// queue; a process that ends sooner opens it then, to publish its last lines.
+pub const OPEN_DELAY: Duration = Duration::from_secs(1);
+
 /// Starts publishing this process's log lines on `cfg`'s bus, named `process`, from a
-/// thread with a node of its own (`<process>.log`). Returns at once: a process's start (a
-/// restarted link's take-over among them) never waits for its logging; a node that cannot
-/// be opened is warned about (on stderr), and the lines stay there. A second call does
-/// nothing.
-pub fn start_forwarding(cfg: &BusConfig, process: &str) -> std::io::Result<()> {
+/// thread with a node of its own (`<process>.log`, opened `open_after` later, see
+/// [`OPEN_DELAY`]). Returns at once; a node that cannot be opened is warned about (on
+/// stderr), and the lines stay there. A second call does nothing.
+pub fn start_forwarding(
+    cfg: &BusConfig,
+    process: &str,
+    open_after: Duration,
+) -> std::io::Result<()> {
     let mut slot = forwarder()
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -143,16 +157,20 @@ pub fn start_forwarding(cfg: &BusConfig, process: &str) -> std::io::Result<()> {
     }
     let (stop, stopped) = bounded(1);
     let (cfg, name) = (cfg.clone(), Text32::new(process));
-    let node = format!("{process}.log");
+    let node = format!("{process}{NODE_SUFFIX}");
     let thread = std::thread::Builder::new()
         .name("log-forward".into())
         .spawn(move || {
+            let stopping = stopped.recv_timeout(open_after).is_ok();
             let opened = Bus::open(&cfg, &node).and_then(|bus| {
+                // The forwarding nodes of killed predecessors (the process's own start
+                // leaves them to this thread).
+                let _ = bus.cleanup_dead_nodes();
                 let publisher = bus.publisher(LOG_LINE)?;
                 Ok((bus, publisher))
             });
             match opened {
-                Ok((_bus, mut publisher)) => publish(&mut publisher, name, &stopped),
+                Ok((_bus, mut publisher)) => publish(&mut publisher, name, &stopped, stopping),
                 Err(e) => tracing::warn!("log lines stay on stderr only: {e}"),
             }
         })?;
@@ -160,9 +178,14 @@ pub fn start_forwarding(cfg: &BusConfig, process: &str) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Publishes lines as they come until `stop`, then the rest; keeps the publisher a moment
-/// after a late line so the logger reads it (see [`crate::linger`]).
-fn publish(publisher: &mut crate::Publisher<LogLine>, name: Text32, stop: &Receiver<()>) {
+/// Publishes lines as they come until `stop` (at once if `stopping`), then the rest; keeps
+/// the publisher a moment after a late line so the logger reads it (see [`crate::linger`]).
+fn publish(
+    publisher: &mut crate::Publisher<LogLine>,
+    name: Text32,
+    stop: &Receiver<()>,
+    stopping: bool,
+) {
     let inbox = &queue().inbox;
     let mut last_sent: Option<Instant> = None;
     let mut send = |mut line: LogLine| {
@@ -172,13 +195,15 @@ fn publish(publisher: &mut crate::Publisher<LogLine>, name: Text32, stop: &Recei
             last_sent = Some(Instant::now());
         }
     };
-    loop {
-        select! {
-            recv(inbox) -> line => match line {
-                Ok(line) => send(line),
-                Err(_) => break,
-            },
-            recv(stop) -> _ => break,
+    if !stopping {
+        loop {
+            select! {
+                recv(inbox) -> line => match line {
+                    Ok(line) => send(line),
+                    Err(_) => break,
+                },
+                recv(stop) -> _ => break,
+            }
         }
     }
     while let Ok(line) = inbox.try_recv() {

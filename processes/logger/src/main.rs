@@ -49,8 +49,10 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     let shutdown = runtime::Shutdown::install()?;
     let bus = runtime::Bus::open(&bus_cfg, "logger")
         .with_context(|| format!("opening the bus with prefix {:?}", bus_cfg.prefix))?;
-    // Its own lines go into the log like every process's.
-    if let Err(e) = runtime::log_forward::start_forwarding(&bus_cfg, "logger") {
+    // Its own lines go into the log like every process's (at once: it starts first, and
+    // what it says before the end is recorded only while it records).
+    let now = std::time::Duration::ZERO;
+    if let Err(e) = runtime::log_forward::start_forwarding(&bus_cfg, "logger", now) {
         tracing::warn!("log lines stay on stderr only: {e}");
     }
     let output = match &cli.output {
