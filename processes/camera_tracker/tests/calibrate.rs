@@ -14,24 +14,11 @@ const TRACKER: &str = env!("CARGO_BIN_EXE_camera_tracker");
 #[test]
 fn the_printed_bounds_track_the_payload_of_the_recording_they_came_from() {
     let tmp = harness::TempDir::new("calibrate").unwrap();
-    let mut r = FrameRenderer::new(
-        RenderParams::default(),
-        Camera::new(CameraParams::default()),
-        &NoiseStreams::new(4),
-    );
-    let (mut raw, mut stamps, mut truths) = (Vec::new(), String::new(), Vec::new());
-    for (i, p) in [
-        Vector3::new(0.0, 0.0, 1.0),
-        Vector3::new(-0.4, 0.2, 1.2),
-        Vector3::new(0.3, -0.5, 0.9),
-    ]
-    .iter()
-    .enumerate()
-    {
-        let (frame, blob) = r.render(p);
-        raw.extend_from_slice(&frame.rgb);
+    let truths = rendered(4);
+    let (mut raw, mut stamps) = (Vec::new(), String::new());
+    for (i, (rgb, _)) in truths.iter().enumerate() {
+        raw.extend_from_slice(rgb);
         stamps.push_str(&format!("{}\n", i as u64 * 33_333_333));
-        truths.push((frame.rgb.clone(), blob.unwrap()));
     }
     std::fs::write(tmp.path().join("clip.rgb"), &raw).unwrap();
     std::fs::write(tmp.path().join("clip.txt"), stamps).unwrap();
@@ -43,25 +30,7 @@ fn the_printed_bounds_track_the_payload_of_the_recording_they_came_from() {
     )
     .unwrap();
     let preview = tmp.path().join("mask.png");
-    let out = Command::new(TRACKER)
-        .arg("calibrate")
-        .arg("--config")
-        .arg(&mission)
-        .arg("--preview")
-        .arg(&preview)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let printed = String::from_utf8(out.stdout).unwrap();
-    let table: toml::Table = toml::from_str(&printed).unwrap();
-    let hsv: HsvRange = table["camera_tracker"]["tracker"]["hsv"]
-        .clone()
-        .try_into()
-        .unwrap();
+    let hsv = calibrate(&mission, &["--preview".as_ref(), preview.as_os_str()]);
     let mut tracker = BlobTracker::new(TrackerConfig {
         hsv,
         ..Default::default()
@@ -103,17 +72,18 @@ fn the_printed_bounds_track_the_payload_of_the_recording_they_came_from() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--region"));
 }
 
-/// Three rendered frames of the payload at different places, with where it is in each.
-fn rendered() -> Vec<(Vec<u8>, sim::Blob)> {
+/// Three rendered frames of the payload at different places (the sensor noise of `seed`),
+/// with where it is in each.
+fn rendered(seed: u64) -> Vec<(Vec<u8>, sim::Blob)> {
     let mut r = FrameRenderer::new(
         RenderParams::default(),
         Camera::new(CameraParams::default()),
-        &NoiseStreams::new(5),
+        &NoiseStreams::new(seed),
     );
     [
-        Vector3::new(0.1, 0.0, 1.0),
-        Vector3::new(-0.3, 0.3, 1.1),
-        Vector3::new(0.4, -0.4, 0.8),
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(-0.4, 0.2, 1.2),
+        Vector3::new(0.3, -0.5, 0.9),
     ]
     .iter()
     .map(|p| {
@@ -123,11 +93,13 @@ fn rendered() -> Vec<(Vec<u8>, sim::Blob)> {
     .collect()
 }
 
-fn calibrate(mission: &std::path::Path) -> HsvRange {
+/// What `camera_tracker calibrate --config MISSION ARGS` proposes (it must succeed).
+fn calibrate(mission: &std::path::Path, args: &[&std::ffi::OsStr]) -> HsvRange {
     let out = Command::new(TRACKER)
         .arg("calibrate")
         .arg("--config")
         .arg(mission)
+        .args(args)
         .output()
         .unwrap();
     assert!(
@@ -145,7 +117,7 @@ fn calibrate(mission: &std::path::Path) -> HsvRange {
 #[test]
 fn an_mjpeg_recording_calibrates_too_and_its_bounds_track_its_decoded_frames() {
     let tmp = harness::TempDir::new("calibrate_mjpeg").unwrap();
-    let frames = rendered();
+    let frames = rendered(5);
     let mut stream = Vec::new();
     for (rgb, _) in &frames {
         jpeg_encoder::Encoder::new(&mut stream, 85)
@@ -160,7 +132,8 @@ fn an_mjpeg_recording_calibrates_too_and_its_bounds_track_its_decoded_frames() {
         "[camera_tracker]\nsource = { kind = \"mjpeg\", path = \"clip.mjpeg\", fps = 30 }\n",
     )
     .unwrap();
-    let hsv = calibrate(&mission);
+    let preview = tmp.path().join("mask.png");
+    let hsv = calibrate(&mission, &["--preview".as_ref(), preview.as_os_str()]);
     let mut tracker = BlobTracker::new(TrackerConfig {
         hsv,
         ..Default::default()
