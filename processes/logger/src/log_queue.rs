@@ -42,21 +42,24 @@ impl Default for WriterOptions {
     }
 }
 
+/// Where a record goes in the log: its channel, sequence and times.
+#[derive(Debug, Clone, Copy)]
+struct Placement {
+    channel: ChannelId,
+    sequence: u32,
+    log_time_ns: u64,
+    publish_time_ns: u64,
+}
+
 /// One thing for the writer to do.
 enum Record {
     Message {
-        channel: ChannelId,
-        sequence: u32,
-        log_time_ns: u64,
-        publish_time_ns: u64,
+        at: Placement,
         json: String,
     },
     /// A camera image, encoded here (JPEG is the writer's work, not the drain's).
     Image {
-        channel: ChannelId,
-        sequence: u32,
-        log_time_ns: u64,
-        publish_time_ns: u64,
+        at: Placement,
         /// Capture time, wall clock: the image's (and its annotations') timestamp.
         stamp_ns: u64,
         rgb: Vec<u8>,
@@ -168,10 +171,12 @@ impl LogQueue {
         msg.write_json(&mut json);
         let h = msg.header();
         self.push(Record::Message {
-            channel,
-            sequence: h.seq as u32,
-            log_time_ns,
-            publish_time_ns: h.stamp_ns,
+            at: Placement {
+                channel,
+                sequence: h.seq as u32,
+                log_time_ns,
+                publish_time_ns: h.stamp_ns,
+            },
             json,
         })
     }
@@ -188,10 +193,12 @@ impl LogQueue {
         json.clear();
         render(&mut json);
         self.push(Record::Message {
-            channel,
-            sequence,
-            log_time_ns,
-            publish_time_ns,
+            at: Placement {
+                channel,
+                sequence,
+                log_time_ns,
+                publish_time_ns,
+            },
             json,
         })
     }
@@ -211,10 +218,12 @@ impl LogQueue {
         };
         let size = fill(&mut rgb);
         self.push(Record::Image {
-            channel,
-            sequence,
-            log_time_ns,
-            publish_time_ns,
+            at: Placement {
+                channel,
+                sequence,
+                log_time_ns,
+                publish_time_ns,
+            },
             stamp_ns,
             rgb,
             size,
@@ -277,31 +286,13 @@ fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
             break;
         };
         let result = match record {
-            Record::Message {
-                channel,
-                sequence,
-                log_time_ns,
-                publish_time_ns,
-                json,
-            } => {
-                let r = log.write_json(
-                    channel,
-                    json.as_bytes(),
-                    sequence,
-                    log_time_ns,
-                    publish_time_ns,
-                );
-                if let Some(live) = &ports.options.live {
-                    live.log(channel, json.as_bytes(), log_time_ns);
-                }
+            Record::Message { at, json } => {
+                let r = write_out(&mut log, ports.options.live.as_ref(), at, json.as_bytes());
                 let _ = ports.recycle.try_send(json);
                 r
             }
             Record::Image {
-                channel,
-                sequence,
-                log_time_ns,
-                publish_time_ns,
+                at,
                 stamp_ns,
                 rgb,
                 size,
@@ -316,18 +307,12 @@ fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
                 );
                 let _ = ports.recycle_images.try_send(rgb);
                 match encoded {
-                    Ok(()) => {
-                        if let Some(live) = &ports.options.live {
-                            live.log(channel, image_json.as_bytes(), log_time_ns);
-                        }
-                        log.write_json(
-                            channel,
-                            image_json.as_bytes(),
-                            sequence,
-                            log_time_ns,
-                            publish_time_ns,
-                        )
-                    }
+                    Ok(()) => write_out(
+                        &mut log,
+                        ports.options.live.as_ref(),
+                        at,
+                        image_json.as_bytes(),
+                    ),
                     // A frame that cannot be encoded is skipped, not the end of the log.
                     Err(e) => {
                         tracing::warn!("{e}");
@@ -346,4 +331,23 @@ fn write_all(mut log: LogWriter, ports: &WriterPorts) -> WriterEnd {
         }
     }
     WriterEnd { log, error: None }
+}
+
+/// Writes a rendered message into the log, and to the live view if there is one.
+fn write_out(
+    log: &mut LogWriter,
+    live: Option<&LiveView>,
+    at: Placement,
+    json: &[u8],
+) -> Result<(), LogError> {
+    if let Some(live) = live {
+        live.log(at.channel, json, at.log_time_ns);
+    }
+    log.write_json(
+        at.channel,
+        json,
+        at.sequence,
+        at.log_time_ns,
+        at.publish_time_ns,
+    )
 }
