@@ -5,10 +5,9 @@
 //! a bus node of its own publishes them (an iceoryx2 port belongs to the thread that made
 //! it, and events come from any thread). The queue fills before the bus is open, so a
 //! process's first lines are published too. Best effort by design: a full queue drops the
-//! line (stderr still has it) and counts it, and logging never blocks the caller.
+//! line (stderr still has it), and logging never blocks the caller.
 
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -28,24 +27,14 @@ const QUEUE_LINES: usize = 512;
 struct Queue {
     lines: Sender<LogLine>,
     inbox: Receiver<LogLine>,
-    dropped: AtomicU64,
 }
 
 fn queue() -> &'static Queue {
     static QUEUE: OnceLock<Queue> = OnceLock::new();
     QUEUE.get_or_init(|| {
         let (lines, inbox) = bounded(QUEUE_LINES);
-        Queue {
-            lines,
-            inbox,
-            dropped: AtomicU64::new(0),
-        }
+        Queue { lines, inbox }
     })
-}
-
-/// Lines dropped so far because the queue was full.
-pub fn dropped_lines() -> u64 {
-    queue().dropped.load(Ordering::Relaxed)
 }
 
 /// The `tracing` layer that queues each event as a [`LogLine`].
@@ -112,9 +101,8 @@ impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for BusLogLayer {
             event.record(&mut Render(text));
             line.message = Text256::new(text);
         });
-        if queue().lines.try_send(line).is_err() {
-            queue().dropped.fetch_add(1, Ordering::Relaxed);
-        }
+        // A full queue drops the line: stderr has it.
+        let _ = queue().lines.try_send(line);
     }
 }
 

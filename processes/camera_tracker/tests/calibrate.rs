@@ -22,19 +22,12 @@ fn the_printed_bounds_track_the_payload_of_the_recording_they_came_from() {
     }
     std::fs::write(tmp.path().join("clip.rgb"), &raw).unwrap();
     std::fs::write(tmp.path().join("clip.txt"), stamps).unwrap();
-    let mission = tmp.path().join("mission.toml");
-    std::fs::write(
+    let (mission, preview) = (tmp.path().join("mission.toml"), tmp.path().join("mask.png"));
+    let (hsv, mut tracker) = calibrated(
         &mission,
-        "[camera_tracker]\nsource = { kind = \"raw\", path = \"clip.rgb\", width = 640, \
-         height = 480, timestamps = \"clip.txt\" }\n",
-    )
-    .unwrap();
-    let preview = tmp.path().join("mask.png");
-    let hsv = calibrate(&mission, &["--preview".as_ref(), preview.as_os_str()]);
-    let mut tracker = BlobTracker::new(TrackerConfig {
-        hsv,
-        ..Default::default()
-    });
+        "{ kind = \"raw\", path = \"clip.rgb\", width = 640, height = 480, \
+         timestamps = \"clip.txt\" }",
+    );
     for (rgb, truth) in &truths {
         let d = tracker.detect(rgb, 640, 480).expect("payload found");
         assert!(
@@ -93,13 +86,18 @@ fn rendered(seed: u64) -> Vec<(Vec<u8>, sim::Blob)> {
     .collect()
 }
 
-/// What `camera_tracker calibrate --config MISSION ARGS` proposes (it must succeed).
-fn calibrate(mission: &std::path::Path, args: &[&std::ffi::OsStr]) -> HsvRange {
+/// Writes `mission` with this `[camera_tracker] source`, and returns what `camera_tracker
+/// calibrate` proposes from it (it must succeed; its preview goes beside the mission, as
+/// `mask.png`) and a tracker with those bounds.
+fn calibrated(mission: &std::path::Path, source: &str) -> (HsvRange, BlobTracker) {
+    std::fs::write(mission, format!("[camera_tracker]\nsource = {source}\n")).unwrap();
+    let preview = mission.with_file_name("mask.png");
     let out = Command::new(TRACKER)
         .arg("calibrate")
         .arg("--config")
         .arg(mission)
-        .args(args)
+        .arg("--preview")
+        .arg(&preview)
         .output()
         .unwrap();
     assert!(
@@ -108,10 +106,15 @@ fn calibrate(mission: &std::path::Path, args: &[&std::ffi::OsStr]) -> HsvRange {
         String::from_utf8_lossy(&out.stderr)
     );
     let table: toml::Table = toml::from_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
-    table["camera_tracker"]["tracker"]["hsv"]
+    let hsv: HsvRange = table["camera_tracker"]["tracker"]["hsv"]
         .clone()
         .try_into()
-        .unwrap()
+        .unwrap();
+    let tracker = BlobTracker::new(TrackerConfig {
+        hsv,
+        ..Default::default()
+    });
+    (hsv, tracker)
 }
 
 #[test]
@@ -127,17 +130,10 @@ fn an_mjpeg_recording_calibrates_too_and_its_bounds_track_its_decoded_frames() {
     let clip = tmp.path().join("clip.mjpeg");
     std::fs::write(&clip, &stream).unwrap();
     let mission = tmp.path().join("mission.toml");
-    std::fs::write(
+    let (hsv, mut tracker) = calibrated(
         &mission,
-        "[camera_tracker]\nsource = { kind = \"mjpeg\", path = \"clip.mjpeg\", fps = 30 }\n",
-    )
-    .unwrap();
-    let preview = tmp.path().join("mask.png");
-    let hsv = calibrate(&mission, &["--preview".as_ref(), preview.as_os_str()]);
-    let mut tracker = BlobTracker::new(TrackerConfig {
-        hsv,
-        ..Default::default()
-    });
+        "{ kind = \"mjpeg\", path = \"clip.mjpeg\", fps = 30 }",
+    );
     let mut src = MjpegReplay::open(&clip, 30.0).unwrap();
     let mut frame = VideoFrame::default();
     for (_, truth) in &frames {
