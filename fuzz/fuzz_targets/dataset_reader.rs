@@ -7,7 +7,7 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    match train::dataset::parse(Path::new("fuzz.mcap"), data) {
+    match train::dataset::parse(Path::new("fuzz.mcap"), data, None) {
         Ok(d) => assert!(d.episodes.iter().all(|e| e.len() > 1)),
         Err(e) => assert!(format!("{e:#}").contains("fuzz.mcap"), "{e:#}"),
     }

@@ -12,12 +12,14 @@
 //! Main types: [`LogWriter`], [`LogSummary`] (what `mcap info` shows) and [`read_log`].
 #![warn(missing_docs)]
 
+mod copy;
 mod error;
 pub mod foxglove;
 mod reader;
 mod record_check;
 mod writer;
 
+pub use copy::{copy_with_metadata, CopySummary};
 pub use error::LogError;
 pub use foxglove::{point2_json, POINT2_SCHEMA};
 pub use reader::{read_log, read_log_bytes, ChannelSummary, LogMessage, LogSummary};

@@ -85,86 +85,190 @@ pub fn read_log_bytes(
     bytes: &[u8],
     mut on_message: impl FnMut(&LogMessage<'_>),
 ) -> Result<LogSummary, LogError> {
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(LogError::NotMcap {
-            path: path.to_path_buf(),
-            reason: "it does not start with the mcap magic bytes".into(),
-        });
-    }
-    // The mcap reader sees only the complete, checked records (it trusts lengths).
-    let whole = crate::record_check::check_records(bytes).map_err(|reason| LogError::NotMcap {
-        path: path.to_path_buf(),
-        reason,
-    })?;
-    let records = mcap::read::ChunkFlattener::new_with_options(
-        &bytes[..whole],
-        mcap::read::Options::IgnoreEndMagic.into(),
-    )
-    .map_err(|e| LogError::NotMcap {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
+    walk(path, bytes, |r| {
+        if let Record::Message(m, _) = r {
+            on_message(&m);
+        }
+    })
+}
 
-    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-    let mut channels: BTreeMap<u16, ChannelSummary> = BTreeMap::new();
-    let mut summary = LogSummary {
+/// One record of a log as [`read_records`] walks it.
+pub(crate) enum Record<'a> {
+    /// A schema.
+    Schema {
+        id: u16,
+        name: &'a str,
+        data: &'a [u8],
+    },
+    /// A channel.
+    Channel {
+        id: u16,
+        schema_id: u16,
+        topic: &'a str,
+        metadata: &'a BTreeMap<String, String>,
+    },
+    /// A message, and its channel's id.
+    Message(LogMessage<'a>, u16),
+    /// A metadata record.
+    Metadata {
+        name: &'a str,
+        entries: &'a BTreeMap<String, String>,
+    },
+}
+
+/// Reads `path`, calling `on_record` for every schema, channel, message and metadata record
+/// in file order (a log copied, [`crate::copy_with_metadata`]), and summarises it.
+pub(crate) fn read_records(
+    path: &Path,
+    on_record: impl FnMut(Record<'_>),
+) -> Result<LogSummary, LogError> {
+    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
         path: path.to_path_buf(),
-        channels: Vec::new(),
-        metadata: BTreeMap::new(),
-        messages: 0,
-        span_ns: None,
-        complete: false,
-        damage: None,
-    };
-    for record in records {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                summary.damage = Some(e.to_string());
-                break;
-            }
-        };
+        source,
+    })?;
+    walk(path, &bytes, on_record)
+}
+
+fn not_mcap(path: &Path, reason: impl Into<String>) -> LogError {
+    LogError::NotMcap {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    }
+}
+
+/// The schemas and channels seen so far, and the summary being built.
+struct Walker {
+    schemas: BTreeMap<u16, String>,
+    channels: BTreeMap<u16, ChannelSummary>,
+    summary: LogSummary,
+}
+
+impl Walker {
+    /// Takes one record; an error is damage that ends the walk.
+    fn visit(
+        &mut self,
+        record: mcap::records::Record<'_>,
+        on_record: &mut impl FnMut(Record<'_>),
+    ) -> Result<(), String> {
         match record {
-            mcap::records::Record::Schema { header, .. } => {
-                schemas.insert(header.id, header.name);
+            mcap::records::Record::Schema { header, data } => {
+                on_record(Record::Schema {
+                    id: header.id,
+                    name: &header.name,
+                    data: &data,
+                });
+                self.schemas.insert(header.id, header.name);
             }
             mcap::records::Record::Channel(c) => {
-                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                channels.entry(c.id).or_insert(ChannelSummary {
-                    topic: c.topic,
-                    schema,
-                    messages: 0,
+                if self.channels.contains_key(&c.id) {
+                    return Ok(());
+                }
+                on_record(Record::Channel {
+                    id: c.id,
+                    schema_id: c.schema_id,
+                    topic: &c.topic,
+                    metadata: &c.metadata,
                 });
+                let schema = self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                self.channels.insert(
+                    c.id,
+                    ChannelSummary {
+                        topic: c.topic,
+                        schema,
+                        messages: 0,
+                    },
+                );
             }
             mcap::records::Record::Message { header, data } => {
-                let Some(channel) = channels.get_mut(&header.channel_id) else {
-                    summary.damage =
-                        Some(format!("message on unknown channel {}", header.channel_id));
-                    break;
+                let Some(channel) = self.channels.get_mut(&header.channel_id) else {
+                    return Err(format!("message on unknown channel {}", header.channel_id));
                 };
                 channel.messages += 1;
+                let summary = &mut self.summary;
                 summary.messages += 1;
                 let t = header.log_time;
                 summary.span_ns = Some(match summary.span_ns {
                     Some((a, b)) => (a.min(t), b.max(t)),
                     None => (t, t),
                 });
-                on_message(&LogMessage {
+                let message = LogMessage {
                     topic: &channel.topic,
                     schema: &channel.schema,
                     log_time_ns: header.log_time,
                     publish_time_ns: header.publish_time,
                     sequence: header.sequence,
                     data: &data,
-                });
+                };
+                on_record(Record::Message(message, header.channel_id));
             }
             mcap::records::Record::Metadata(m) => {
-                summary.metadata.insert(m.name, m.metadata);
+                on_record(Record::Metadata {
+                    name: &m.name,
+                    entries: &m.metadata,
+                });
+                self.summary.metadata.insert(m.name, m.metadata);
             }
-            mcap::records::Record::Footer(_) => summary.complete = true,
+            mcap::records::Record::Footer(_) => self.summary.complete = true,
             _ => {}
         }
+        Ok(())
     }
+}
+
+/// Walks the records of `bytes` (the whole, checked ones; a cut tail is the summary's
+/// damage, not an error).
+fn walk(
+    path: &Path,
+    bytes: &[u8],
+    mut on_record: impl FnMut(Record<'_>),
+) -> Result<LogSummary, LogError> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(not_mcap(
+            path,
+            "it does not start with the mcap magic bytes",
+        ));
+    }
+    // The mcap reader sees only the complete, checked records (it trusts lengths).
+    let whole =
+        crate::record_check::check_records(bytes).map_err(|reason| not_mcap(path, reason))?;
+    let records = mcap::read::ChunkFlattener::new_with_options(
+        &bytes[..whole],
+        mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .map_err(|e| not_mcap(path, e.to_string()))?;
+
+    let mut walker = Walker {
+        schemas: BTreeMap::new(),
+        channels: BTreeMap::new(),
+        summary: LogSummary {
+            path: path.to_path_buf(),
+            channels: Vec::new(),
+            metadata: BTreeMap::new(),
+            messages: 0,
+            span_ns: None,
+            complete: false,
+            damage: None,
+        },
+    };
+    for record in records {
+        match record {
+            Ok(r) => {
+                if let Err(damage) = walker.visit(r, &mut on_record) {
+                    walker.summary.damage = Some(damage);
+                    break;
+                }
+            }
+            Err(e) => {
+                walker.summary.damage = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    let Walker {
+        channels,
+        mut summary,
+        ..
+    } = walker;
     if whole < bytes.len() && summary.damage.is_none() && !summary.complete {
         summary.damage = Some(format!(
             "cut short: a record at byte {whole} runs past the end ({} bytes)",

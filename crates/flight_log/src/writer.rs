@@ -146,7 +146,8 @@ impl LogWriter {
         )
     }
 
-    fn add_channel(
+    /// Adds a `json` channel on `topic` with the JSON Schema `schema` named `schema_name`.
+    pub(crate) fn add_channel(
         &mut self,
         schema_name: &str,
         schema: &str,

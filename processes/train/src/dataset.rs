@@ -3,10 +3,17 @@
 
 use std::path::{Path, PathBuf};
 
+use std::collections::BTreeMap;
+
 use flight_log::LogError;
-use mbrl::model::history::{normalise_obs, Tick};
-use shared_types::topics::{PAYLOAD_OBSERVATION, TASK_EVENT, VELOCITY_COMMAND};
-use shared_types::{PayloadObservation, TaskEvent, TaskEventKind, VelocityCommand, WireMessage};
+use mbrl::model::history::Tick;
+use shared_types::topics::SIM_GROUND_TRUTH;
+
+use crate::episodes::EpisodeReader;
+pub use crate::episodes::PairingCounts;
+
+/// Name of the metadata record that makes a log a dataset (its latent label, task, source).
+pub const DATASET_METADATA: &str = "dataset";
 
 /// Why a dataset could not be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -39,11 +46,28 @@ pub enum DatasetError {
         /// What was wrong with it.
         reason: String,
     },
-    /// No `dataset` metadata record: a log, but not a dataset.
-    #[error("{path}: no `dataset` metadata record (not a dataset?)")]
+    /// No `dataset` metadata record and no label given: a log, but not a dataset.
+    #[error(
+        "{path}: no `dataset` metadata record, so no latent label: give one after the file \
+         (`--data {path} --label 1.0`) or write it into the log (`train dataset label {path} \
+         --latent 1.0`)"
+    )]
     NotADataset {
         /// The file.
         path: PathBuf,
+    },
+    /// The label given differs from the one the log's `dataset` record holds.
+    #[error(
+        "{path}: its `dataset` record labels it {own:?}, but {given:?} was given: drop the \
+         label, or relabel the log (`train dataset label {path} --latent ... --force`)"
+    )]
+    LabelConflict {
+        /// The file.
+        path: PathBuf,
+        /// The log's label.
+        own: Vec<f32>,
+        /// The label given.
+        given: Vec<f32>,
     },
     /// The `dataset` record has no `latent` label.
     #[error("{path}: `dataset` metadata has no `latent` label")]
@@ -67,36 +91,81 @@ pub enum DatasetError {
     },
 }
 
+/// Where a dataset's transitions were flown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Source {
+    /// In the simulator (the log has the simulator's ground truth).
+    Simulator,
+    /// On the rig.
+    Real,
+}
+
+impl Source {
+    /// The name in a `dataset` record's `source` key.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Simulator => "simulator",
+            Source::Real => "real",
+        }
+    }
+
+    /// The source a `dataset` record names, or else what the log shows: a simulated flight
+    /// logs the simulator's ground truth, a real one cannot.
+    fn of(meta: Option<&BTreeMap<String, String>>, has_truth: bool) -> Self {
+        match meta.and_then(|m| m.get("source")).map(String::as_str) {
+            Some("real") => Source::Real,
+            Some("simulator") => Source::Simulator,
+            _ if has_truth => Source::Simulator,
+            _ => Source::Real,
+        }
+    }
+}
+
 /// One dataset file.
 #[derive(Debug, Clone)]
 pub struct Dataset {
     /// Episodes of ticks.
     pub episodes: Vec<Vec<Tick>>,
-    /// The latent label from the `dataset` metadata.
+    /// The latent label (the `dataset` metadata's, or the one given).
     pub label: Vec<f32>,
     /// A human name of the task (string length or mass).
     pub name: String,
+    /// Simulated or real.
+    pub source: Source,
+    /// What the pairing of commands and observations found.
+    pub counts: PairingCounts,
     /// FNV-1a hash of the file's bytes.
     pub hash: u64,
 }
 
+impl Dataset {
+    /// Ticks in all episodes.
+    pub fn ticks(&self) -> usize {
+        self.episodes.iter().map(Vec::len).sum()
+    }
+}
+
 /// Reads one dataset; every malformed message is an error naming the file, topic and step.
-pub fn read(path: &Path) -> Result<Dataset, DatasetError> {
+/// `label`, if given, labels a log that has none (a flight recorded by the logger); a log
+/// whose own label differs is an error, not overridden.
+pub fn read(path: &Path, label: Option<&[f32]>) -> Result<Dataset, DatasetError> {
     let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
         path: path.to_owned(),
         source,
     })?;
-    parse(path, &bytes)
+    parse(path, &bytes, label)
 }
 
 /// [`read`] on a file's bytes; `path` names it in errors.
-pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
+pub fn parse(path: &Path, bytes: &[u8], label: Option<&[f32]>) -> Result<Dataset, DatasetError> {
     let mut reader = EpisodeReader::default();
     let mut error: Option<DatasetError> = None;
+    let mut has_truth = false;
     let summary = flight_log::read_log_bytes(path, bytes, |m| {
         if error.is_some() {
             return;
         }
+        has_truth |= m.topic == SIM_GROUND_TRUTH.info.name;
         if let Err(reason) = reader.take(m.topic, m.data) {
             error = Some(DatasetError::Message {
                 path: path.to_owned(),
@@ -116,14 +185,30 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
     if let Some(damage) = &summary.damage {
         tracing::warn!(path = %path.display(), "dataset truncated ({damage}); using what was read");
     }
-    let meta = summary
-        .metadata
-        .get("dataset")
-        .ok_or_else(|| DatasetError::NotADataset {
-            path: path.to_owned(),
-        })?;
-    let (label, name) = label_and_name(meta, path)?;
-    let mut episodes = reader.episodes;
+    let meta = summary.metadata.get(DATASET_METADATA);
+    let (label, name) = match (meta, label) {
+        (Some(meta), given) => {
+            let (own, name) = label_and_name(meta, path)?;
+            if let Some(given) = given.filter(|g| *g != own.as_slice()) {
+                return Err(DatasetError::LabelConflict {
+                    path: path.to_owned(),
+                    own,
+                    given: given.to_vec(),
+                });
+            }
+            (own, name)
+        }
+        (None, Some(given)) => {
+            let stem = path.file_stem().unwrap_or(path.as_os_str());
+            (given.to_vec(), stem.to_string_lossy().into_owned())
+        }
+        (None, None) => {
+            return Err(DatasetError::NotADataset {
+                path: path.to_owned(),
+            })
+        }
+    };
+    let (mut episodes, counts) = reader.finish();
     episodes.retain(|e| e.len() > 1);
     if episodes.is_empty() {
         return Err(DatasetError::NoEpisodes {
@@ -134,61 +219,15 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dataset, DatasetError> {
         episodes,
         label,
         name,
+        source: Source::of(meta, has_truth),
+        counts,
         hash: mbrl::model::model_file::fnv1a(bytes),
     })
 }
 
-/// A dataset's episodes as its messages are read: each observation paired with the
-/// command of its tick (which follows it in the file); a path start or a task change
-/// starts an episode.
-#[derive(Default)]
-struct EpisodeReader {
-    episodes: Vec<Vec<Tick>>,
-    pending: Option<(u64, Option<[f32; 3]>)>,
-}
-
-impl EpisodeReader {
-    fn take(&mut self, topic: &str, data: &[u8]) -> Result<(), String> {
-        if topic == TASK_EVENT.info.name {
-            let e = TaskEvent::from_json(data)?;
-            if e.kind()
-                .is_some_and(|k| k == TaskEventKind::PathStart || k.flushes_adaptation())
-            {
-                self.episodes.push(Vec::new());
-                self.pending = None;
-            }
-        } else if topic == PAYLOAD_OBSERVATION.info.name {
-            let o = PayloadObservation::from_json(data)?;
-            let tracked =
-                o.is_tracked() && o.u_px.is_finite() && o.v_px.is_finite() && o.area_px.is_finite();
-            self.pending = Some((
-                o.header.step,
-                tracked.then(|| normalise_obs(o.u_px, o.v_px, o.area_px)),
-            ));
-        } else if topic == VELOCITY_COMMAND.info.name {
-            let c = VelocityCommand::from_json(data)?;
-            let Some((step, obs)) = self.pending.take() else {
-                return Ok(());
-            };
-            if step == c.header.step {
-                if self.episodes.is_empty() {
-                    self.episodes.push(Vec::new());
-                }
-                if let Some(ep) = self.episodes.last_mut() {
-                    ep.push(Tick {
-                        obs,
-                        action: [c.vx, c.vy, c.vz],
-                    });
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 /// The dataset's latent label and its task's name, from its `dataset` metadata record.
-fn label_and_name(
-    meta: &std::collections::BTreeMap<String, String>,
+pub fn label_and_name(
+    meta: &BTreeMap<String, String>,
     path: &Path,
 ) -> Result<(Vec<f32>, String), DatasetError> {
     let label_text = meta.get("latent").ok_or_else(|| DatasetError::NoLabel {
@@ -227,7 +266,8 @@ fn label_and_name(
 mod tests {
     use super::*;
     use flight_log::{LogWriter, RunMetadata};
-    use shared_types::Header;
+    use shared_types::topics::{PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
+    use shared_types::{Header, PayloadObservation, VelocityCommand};
 
     /// A log of one episode of `ticks` ticks, with `dataset` metadata `meta` (none if `None`).
     fn log(dir: &Path, name: &str, meta: Option<&[(&str, &str)]>, ticks: u64) -> PathBuf {
@@ -264,6 +304,7 @@ mod tests {
             let c = VelocityCommand {
                 header,
                 vx: 0.1,
+                obs_step: k,
                 ..Default::default()
             };
             w.write(cmd, &c, header.stamp_ns + 1).unwrap();
@@ -282,7 +323,7 @@ mod tests {
             Some(&[("latent", "1.0"), ("string_length_m", "0.3")]),
             5,
         );
-        let d = read(&good).unwrap();
+        let d = read(&good, None).unwrap();
         assert_eq!((d.episodes.len(), d.episodes[0].len()), (1, 5));
         assert_eq!(
             (d.label.as_slice(), d.name.as_str()),
@@ -299,7 +340,10 @@ mod tests {
             ]),
             5,
         );
-        assert_eq!(read(&family).unwrap().name, "string 22 cm, payload 12 g");
+        assert_eq!(
+            read(&family, None).unwrap().name,
+            "string 22 cm, payload 12 g"
+        );
 
         let cases = [
             (log(&dir, "plain.mcap", None, 5), "no `dataset` metadata"),
@@ -317,7 +361,7 @@ mod tests {
             ),
         ];
         for (path, what) in &cases {
-            let e = read(path).unwrap_err();
+            let e = read(path, None).unwrap_err();
             let text = e.to_string();
             assert!(
                 text.contains(&path.display().to_string()) && text.contains(what),
@@ -325,22 +369,34 @@ mod tests {
             );
         }
         assert!(matches!(
-            read(&cases[0].0),
+            read(&cases[0].0, None),
             Err(DatasetError::NotADataset { .. })
         ));
         assert!(matches!(
-            read(&cases[2].0),
+            read(&cases[2].0, None),
             Err(DatasetError::BadLabel { .. })
         ));
         assert!(matches!(
-            read(&dir.join("missing.mcap")),
+            read(&dir.join("missing.mcap"), None),
             Err(DatasetError::Io { .. })
         ));
         std::fs::write(dir.join("text.mcap"), "not a log").unwrap();
         assert!(matches!(
-            read(&dir.join("text.mcap")),
+            read(&dir.join("text.mcap"), None),
             Err(DatasetError::Log { .. })
         ));
+
+        // A flight without a record is a dataset once labelled; a record's own label is
+        // not overridden. Neither log has the simulator's ground truth: real flights.
+        let plain = read(&cases[0].0, Some(&[0.5])).unwrap();
+        assert_eq!(
+            (plain.label.as_slice(), plain.name.as_str()),
+            (&[0.5][..], "plain")
+        );
+        assert_eq!((plain.source, d.source), (Source::Real, Source::Real));
+        assert!(read(&good, Some(&[1.0])).is_ok());
+        let e = read(&good, Some(&[-1.0])).unwrap_err();
+        assert!(matches!(e, DatasetError::LabelConflict { .. }), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

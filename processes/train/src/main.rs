@@ -19,6 +19,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use train::dataset;
+mod dataset_cmd;
 mod report;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -44,14 +45,24 @@ enum Act {
 }
 
 #[derive(Debug, Parser)]
-#[command(about = "Train the latent-flight dynamics model from datasets")]
+#[command(
+    about = "Train the latent-flight dynamics model from datasets",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 struct Cli {
-    /// Dataset files (one task each; `sim_world collect` writes them).
+    /// Dataset files, one task each: logs of `sim_world collect`, or flights the logger
+    /// recorded (an explorer's, or flown by hand), real or simulated.
     #[arg(long = "data", required = true)]
     data: Vec<PathBuf>,
+    /// The latent label of the `--data` file before it (comma-separated for more than one
+    /// dimension): labels a log that has no `dataset` record. A log's own label is kept; a
+    /// different one given is an error.
+    #[arg(long = "label", allow_hyphen_values = true, value_parser = parse_label)]
+    label: Vec<Label>,
     /// Model file to write.
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
     /// Latent variant.
     #[arg(long, value_enum, default_value_t = Latent::Structured)]
     latent: Latent,
@@ -102,19 +113,87 @@ struct Cli {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Check or label datasets instead of training.
+    #[command(subcommand)]
+    command: Option<dataset_cmd::Command>,
+    /// Each `--label`'s `--data` file (an index into `data`); filled after parsing.
+    #[arg(skip)]
+    labelled: Vec<usize>,
+}
+
+/// A latent label as given on the command line (one value, however many dimensions).
+#[derive(Debug, Clone, PartialEq)]
+struct Label(Vec<f32>);
+
+/// A latent label: numbers separated by commas.
+fn parse_label(text: &str) -> Result<Label, String> {
+    text.split(',')
+        .map(|s| s.trim().parse::<f32>().map_err(|e| format!("{s:?}: {e}")))
+        .collect::<Result<_, _>>()
+        .map(Label)
+}
+
+/// Which `--data` each `--label` follows: an error names a label before any file, or a
+/// second label for one file.
+fn labelled_files(m: &clap::ArgMatches) -> Result<Vec<usize>, String> {
+    let data: Vec<usize> = m
+        .indices_of("data")
+        .map(Iterator::collect)
+        .unwrap_or_default();
+    let mut owners = Vec::new();
+    for (n, at) in m.indices_of("label").into_iter().flatten().enumerate() {
+        let Some(file) = data.iter().rposition(|&d| d < at) else {
+            return Err(format!(
+                "--label number {} comes before any --data: put each label after its file",
+                n + 1
+            ));
+        };
+        if owners.contains(&file) {
+            return Err(format!("--data file {} has two --label", file + 1));
+        }
+        owners.push(file);
+    }
+    Ok(owners)
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    runtime::process_main(|| run(cli).map(|()| ExitCode::SUCCESS))
+    let matches = <Cli as clap::CommandFactory>::command().get_matches();
+    let mut cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    match labelled_files(&matches) {
+        Ok(l) => cli.labelled = l,
+        Err(e) => {
+            <Cli as clap::CommandFactory>::command()
+                .error(clap::error::ErrorKind::ArgumentConflict, e)
+                .exit();
+        }
+    }
+    runtime::process_main(|| match &cli.command {
+        Some(command) => dataset_cmd::run(command),
+        None => run(&cli).map(|()| ExitCode::SUCCESS),
+    })
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    let sets = cli
+/// Reads the `--data` files, each with its `--label` if it has one.
+fn read_datasets(cli: &Cli) -> anyhow::Result<Vec<dataset::Dataset>> {
+    let mut labels: Vec<Option<&[f32]>> = vec![None; cli.data.len()];
+    for (file, label) in cli.labelled.iter().zip(&cli.label) {
+        labels[*file] = Some(&label.0);
+    }
+    Ok(cli
         .data
         .iter()
-        .map(|p| dataset::read(p))
-        .collect::<Result<Vec<_>, _>>()?;
+        .zip(labels)
+        .map(|(p, l)| dataset::read(p, l))
+        .collect::<Result<Vec<_>, _>>()?)
+}
+
+fn run(cli: &Cli) -> anyhow::Result<()> {
+    let out = cli.out.clone().context("--out is required")?;
+    let sets = read_datasets(cli)?;
+    report::print_sources(&sets);
     let layout = HistoryLayout {
         obs_history: cli.history,
         action_history: cli.history,
@@ -125,9 +204,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .flat_map(|(task, s)| s.episodes.iter().map(move |e| (e.clone(), task as u32)))
         .collect();
     let data = transitions(layout, &episodes);
-    let latent = latent_training(&cli, &sets)?;
+    let latent = latent_training(cli, &sets)?;
     let dz = latent.as_ref().map_or(0, |l| l.dims);
-    let mut model = new_model(&cli, layout, dz);
+    let mut model = new_model(cli, layout, dz);
     let cfg = TrainConfig {
         batch_size: cli.batch,
         max_epochs: cli.epochs,
@@ -151,20 +230,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         cli.members,
         cli.hidden
     );
-    let report = train_with_progress(&cli, &mut model, &data, &cfg)?;
+    let report = train_with_progress(cli, &mut model, &data, &cfg)?;
     let latents = print_latents(&sets, &model);
-    let file = model_file(&cli, layout, &sets, &data, &report, latents, model);
-    if let Some(dir) = cli.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+    let file = model_file(cli, layout, &sets, &data, &report, latents, model);
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    file.save(&cli.out)?;
-    for (path, rmse) in report::prediction_report(&file.model, &data, &cli.out, 2000)? {
+    file.save(&out)?;
+    for (path, rmse) in report::prediction_report(&file.model, &data, &out, 2000)? {
         println!(
             "prediction plot {} (one-step RMS {rmse:.3})",
             path.display()
         );
     }
-    println!("model: {}", cli.out.display());
+    report::print_source_errors(&file.model, layout, &sets);
+    println!("model: {}", out.display());
     Ok(())
 }
 
@@ -317,6 +397,8 @@ fn model_file(
             },
             training: serde_json::json!({
                 "datasets": cli.data.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "labels": sets.iter().map(|s| s.label.clone()).collect::<Vec<_>>(),
+                "sources": sets.iter().map(|s| s.source.name()).collect::<Vec<_>>(),
                 "transitions": data.rows(),
                 "epochs": report.epochs,
                 "best_epoch": report.best_epoch,

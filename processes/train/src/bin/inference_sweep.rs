@@ -118,7 +118,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     let sets = cli
         .data
         .iter()
-        .map(|p| dataset::read(p))
+        .map(|p| dataset::read(p, None))
         .collect::<Result<Vec<_>, _>>()?;
     let mut settings = vec![(
         "grid".to_string(),
