@@ -3,7 +3,7 @@
 # builds the workspace (unless --no-build) and execs the launcher (processes/launch), which
 # does everything else — `launch --help` says what.
 #
-#   scripts/launch.sh [--config FILE] [--duration S] [--lockstep] [--no-build]
+#   scripts/launch.sh [--config FILE] [--duration S] [--label Z] [--lockstep] [--no-build]
 #
 # Environment: LF_BIN_DIR (binaries to run; default target/release, built here unless
 # --no-build); LF_FEATURES (cargo features of that build, e.g. "logger/live
@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --no-build) build=0; shift ;;
         --config) config=(); args+=("$1" "${2:?--config needs a file}"); shift 2 ;;
-        --duration|--bin-dir) args+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
+        --duration|--bin-dir|--label) args+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
         --lockstep|-h|--help|model) args+=("$1"); shift ;;
         *) echo "launch.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
     esac

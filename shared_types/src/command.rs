@@ -10,8 +10,10 @@ wire_enum! {
         Planner = 0,
         /// A failsafe (deadline missed, shutdown): hover or land.
         Failsafe = 1,
-        /// A human operator.
+        /// A human operator (teleop).
         Manual = 2,
+        /// The data-collection explorer (smoothed random commands within safety bounds).
+        Explorer = 3,
     }
 }
 
@@ -36,7 +38,7 @@ wire_struct! {
         pub obs_frame_seq: u64 [""],
         /// Time by which the command must reach the drone (same clock as `stamp_ns`).
         pub deadline_ns: u64 ["ns"],
-        /// Source, a `CommandSource` (0 planner, 1 failsafe, 2 manual).
+        /// Source, a `CommandSource` (0 planner, 1 failsafe, 2 manual, 3 explorer).
         pub source: u8 [""],
         /// Reserved, zero.
         pub reserved: [u8; 7] [""],

@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 mod copy;
+pub mod dataset_record;
 mod error;
 pub mod foxglove;
 mod reader;
@@ -20,6 +21,7 @@ mod record_check;
 mod writer;
 
 pub use copy::{copy_with_metadata, CopySummary};
+pub use dataset_record::DATASET_METADATA;
 pub use error::LogError;
 pub use foxglove::{point2_json, POINT2_SCHEMA};
 pub use reader::{read_log, read_log_bytes, ChannelSummary, LogMessage, LogSummary};

@@ -16,6 +16,7 @@
 //!   the file and the key.
 #![warn(missing_docs)]
 
+mod blind_watch;
 mod bus;
 mod cli;
 pub mod clock;
@@ -43,6 +44,7 @@ mod shutdown;
 mod subscriber;
 mod tick_clock;
 
+pub use blind_watch::BlindWatch;
 pub use bus::{close_domain, Bus, BusConfig, DeadNode, DomainClose};
 pub use cli::{process_main, ProcessArgs, ProcessContext, StartError};
 pub use clock::{monotonic_ns, realtime_ns};

@@ -370,7 +370,9 @@ impl FlightSummary {
             .iter()
             .filter_map(|t| t.goal.as_ref())
             .collect();
-        if !goals.iter().any(|w| w.started == 1) {
+        if goals.is_empty() {
+            // No path was flown (an explorer's flight, or one flown by hand): nothing to fail.
+        } else if !goals.iter().any(|w| w.started == 1) {
             failures.push(Failure::NeverStarted);
         } else if !goals
             .iter()
@@ -576,10 +578,11 @@ impl fmt::Display for FlightSummary {
                     writeln!(f, "per task phase:   {} px", each.join(" / "))?;
                 }
             }
-            None => writeln!(
+            None if self.failures.contains(&Failure::NeverStarted) => writeln!(
                 f,
                 "tracking error:   - (the first waypoint was never reached)"
             )?,
+            None => writeln!(f, "tracking error:   - (no path was flown)")?,
         }
         if self.failures.is_empty() {
             writeln!(f, "failures:         none")?;

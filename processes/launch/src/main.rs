@@ -30,6 +30,11 @@ struct Cli {
     /// Every process on the deterministic lockstep clock, replacing `[clock] mode`.
     #[arg(long)]
     lockstep: bool,
+    /// The flight's latent label (comma-separated), written into the log's `dataset` record
+    /// (replacing the mission's `[dataset] latent`), so the log of a data-collection flight
+    /// trains as it is.
+    #[arg(long, allow_hyphen_values = true, value_parser = label)]
+    label: Option<String>,
     /// The built binaries (default: the launcher's own directory; env LF_BIN_DIR).
     #[arg(long, global = true)]
     bin_dir: Option<PathBuf>,
@@ -41,6 +46,11 @@ struct Cli {
 enum Cmd {
     /// Makes sure the mission's `[model]` exists (trained on first use) and prints its path.
     Model,
+}
+
+/// A latent label, checked here and passed on as it was written.
+fn label(text: &str) -> Result<String, String> {
+    flight_log::dataset_record::parse_latent(text).map(|_| text.to_owned())
 }
 
 fn main() -> ExitCode {
@@ -88,6 +98,9 @@ fn launch_main(cli: &Cli) -> anyhow::Result<ExitCode> {
     )
     .with_output(Output::Terminal)
     .with_log_stem(&run.log_stem);
+    if let Some(label) = &cli.label {
+        set = set.with_logger_args(&["--label", label]);
+    }
     eprintln!(
         "launch: run {}: {} (prefix {})",
         run.id,

@@ -55,6 +55,8 @@ pub struct ProcessSet {
     extra: Vec<String>,
     output: Output,
     log_stem: Option<String>,
+    /// Flags for the logger alone (`--label`).
+    logger_args: Vec<String>,
     /// Every instance spawned, in spawn order.
     pub procs: Vec<Proc>,
     lines: Arc<Mutex<Vec<Line>>>,
@@ -91,6 +93,7 @@ impl ProcessSet {
             extra: extra.iter().map(|s| (*s).to_owned()).collect(),
             output: Output::Files,
             log_stem: None,
+            logger_args: Vec::new(),
             procs: Vec::new(),
             lines: Arc::new(Mutex::new(Vec::new())),
             logs: Vec::new(),
@@ -108,6 +111,12 @@ impl ProcessSet {
     /// `<stem>-N.mcap`) instead of `run-N.mcap`.
     pub fn with_log_stem(mut self, stem: &str) -> Self {
         self.log_stem = Some(stem.to_owned());
+        self
+    }
+
+    /// The logger gets `args` too (`--label 1.0`: the log is a dataset of that label).
+    pub fn with_logger_args(mut self, args: &[&str]) -> Self {
+        self.logger_args = args.iter().map(|s| (*s).to_owned()).collect();
         self
     }
 
@@ -141,7 +150,7 @@ impl ProcessSet {
             .args(args);
         if name == LOGGER {
             let log = self.next_log();
-            cmd.arg("--output").arg(&log);
+            cmd.arg("--output").arg(&log).args(&self.logger_args);
             self.logs.push(log);
             self.logger_spawned = Some(std::time::SystemTime::now());
         }

@@ -18,7 +18,15 @@ struct Cli {
     /// Log file to create (default: `[logger] dir` / run-<time>-<prefix>.mcap).
     #[arg(long)]
     output: Option<PathBuf>,
+    /// The flight's latent label (comma-separated), written into the log's `dataset` record
+    /// (replacing the mission's `[dataset] latent`): the log is then a dataset.
+    #[arg(long, allow_hyphen_values = true, value_parser = flight_log::dataset_record::parse_latent)]
+    label: Option<Latent>,
 }
+
+/// A latent label, one argument however many numbers (an alias: clap's derive would take
+/// `Option<Vec<f32>>` as a list of arguments).
+type Latent = Vec<f32>;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -45,7 +53,8 @@ fn info(file: &std::path::Path) -> anyhow::Result<ExitCode> {
 
 fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     let (mission, bus_cfg) = cli.process.load()?;
-    let cfg = run::LoggerConfig::from_mission(&mission)?;
+    let mut cfg = run::LoggerConfig::from_mission(&mission)?;
+    cfg.dataset = logger::dataset_section::dataset_record(&mission, cli.label.as_deref())?;
     let shutdown = runtime::Shutdown::install()?;
     let bus = runtime::Bus::open(&bus_cfg, "logger")
         .with_context(|| format!("opening the bus with prefix {:?}", bus_cfg.prefix))?;

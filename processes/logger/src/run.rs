@@ -51,6 +51,9 @@ pub struct LoggerConfig {
     /// (`"127.0.0.1:8765"`; needs the `live` feature). None by default.
     #[serde(default)]
     pub live: Option<std::net::SocketAddr>,
+    /// The flight's `dataset` record (the mission's `[dataset]`, `--label`); not a key.
+    #[serde(skip)]
+    pub dataset: Option<RunMetadata>,
 }
 
 impl LoggerConfig {
@@ -167,6 +170,9 @@ pub fn run(
     let part = std::path::PathBuf::from(part);
     let mut log = LogWriter::create(&part, cfg.compression_level)?;
     log.write_metadata(RUN_METADATA, &run_metadata(mission, bus, clock_mode)?)?;
+    if let Some(record) = &cfg.dataset {
+        log.write_metadata(flight_log::DATASET_METADATA, record)?;
+    }
     let sampling = ImageSampling {
         rate_hz: cfg.image_rate_hz,
         width_px: cfg.image_width_px,

@@ -5,11 +5,9 @@
 //! ([`runtime::drive`]), `replay` over a recorded flight.
 #![warn(missing_docs)]
 
-mod blind_watch;
 mod config;
 mod controller;
 mod node;
 
-pub use blind_watch::BlindWatch;
 pub use config::PlannerConfig;
 pub use node::{PlannerInputs, PlannerNode, PlannerOutputs};

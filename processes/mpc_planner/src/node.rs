@@ -12,7 +12,7 @@ use mbrl::planning::paths::Point;
 use mbrl::planning::waypoints::WaypointFollower;
 use runtime::config::{ClockConfig, ClockMode};
 use runtime::{
-    InputPort, Lockstep, Node, NodeStatus, OutputPort, Ports, Realtime, Tick, TickError,
+    BlindWatch, InputPort, Lockstep, Node, NodeStatus, OutputPort, Ports, Realtime, Tick, TickError,
 };
 use shared_types::topics::{
     LATENT_ESTIMATE, PAYLOAD_OBSERVATION, PLAN_DIAGNOSTICS, VELOCITY_COMMAND, WAYPOINTS,
@@ -22,7 +22,6 @@ use shared_types::{
     Waypoints, MAX_PATH_POINTS, NO_FRAME,
 };
 
-use crate::blind_watch::BlindWatch;
 use crate::config::PlannerConfig;
 use crate::controller::{controller, Built};
 

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use flight_log::dataset_record::{LATENT_KEY, SOURCE_KEY, SOURCE_SIMULATOR};
 use flight_log::{LogWriter, RunMetadata, RUN_METADATA};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -21,8 +22,7 @@ use sim::{NoiseStreams, RandomExplorer, SimWorld};
 
 use crate::config::SimWorldConfig;
 
-/// Name of the metadata record that describes a dataset.
-pub const DATASET_METADATA: &str = "dataset";
+pub use flight_log::DATASET_METADATA;
 
 /// Where and how datasets are written (shared by `collect` and `collect-quad`).
 #[derive(Debug, Clone, clap::Args)]
@@ -265,14 +265,16 @@ fn collect_one(
         &run_metadata(mission, seed, "sim_world collect"),
     )?;
     let mut meta = RunMetadata::new();
-    let label: Vec<String> = task.label.iter().map(f32::to_string).collect();
-    meta.insert("latent".into(), label.join(","));
+    meta.insert(
+        LATENT_KEY.into(),
+        flight_log::dataset_record::format_latent(&task.label),
+    );
     meta.insert("string_length_m".into(), task.length_m.to_string());
     meta.insert("payload_mass_kg".into(), task.mass_kg.to_string());
     meta.insert("episodes".into(), args.episodes.to_string());
     meta.insert("ticks_per_episode".into(), args.ticks.to_string());
     meta.insert("period_s".into(), clock.period_s.to_string());
-    meta.insert("source".into(), "simulator".into());
+    meta.insert(SOURCE_KEY.into(), SOURCE_SIMULATOR.into());
     meta.insert("rig".into(), cfg.rig.name().into());
     meta.insert(
         "explorer".into(),
@@ -331,8 +333,7 @@ fn collect_one(
                 obs_step: step,
                 obs_frame_seq: out.observation.frame_seq,
                 deadline_ns: t_ns + period_ns,
-                // Exploration is neither the planner nor a failsafe: an operator's commands.
-                source: CommandSource::Manual.to_wire(),
+                source: CommandSource::Explorer.to_wire(),
                 ..Default::default()
             };
             command.header.step = step;

@@ -6,6 +6,7 @@ use std::time::Duration;
 use runtime::config::MissionFile;
 use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
+use shared_types::CommandSource;
 
 /// The `[tello_link]` section.
 #[serde_inline_default]
@@ -57,10 +58,41 @@ pub struct LinkConfig {
     /// Period of the `battery?` query in flight.
     #[serde_inline_default(2.0)]
     pub status_period_s: f64,
+    /// Who flies the drone: the link takes the commands of this source alone, so that two
+    /// commanding processes never fly at once (the planner and a teleop, say).
+    #[serde(default)]
+    pub pilot: Pilot,
     /// Allow a drone address that is neither loopback nor private (a real Tello is on its
     /// own 192.168.10.x network; anything else is most likely a mistake).
     #[serde(default)]
     pub allow_public_address: bool,
+}
+
+/// Whose commands the link flies (`[tello_link] pilot`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pilot {
+    /// The planner: its plans and its failsafe hovers.
+    #[default]
+    Planner,
+    /// The data-collection explorer.
+    Explorer,
+    /// A person, through the `teleop` process.
+    Manual,
+}
+
+impl Pilot {
+    /// Whether a command of `source` is flown.
+    pub fn accepts(self, source: Option<CommandSource>) -> bool {
+        matches!(
+            (self, source),
+            (
+                Pilot::Planner,
+                Some(CommandSource::Planner | CommandSource::Failsafe)
+            ) | (Pilot::Explorer, Some(CommandSource::Explorer))
+                | (Pilot::Manual, Some(CommandSource::Manual))
+        )
+    }
 }
 
 /// Whether a drone address may be commanded without `allow_public_address`.
@@ -150,5 +182,28 @@ impl LinkConfig {
             reply_timeout: Duration::from_secs_f64(self.reply_timeout_s),
             settle: Duration::from_secs_f64(self.settle_s),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_pilot_flies_its_own_source_alone() {
+        use CommandSource::{Explorer, Failsafe, Manual, Planner};
+        let flown = |p: Pilot| -> Vec<CommandSource> {
+            [Planner, Failsafe, Manual, Explorer]
+                .into_iter()
+                .filter(|&s| p.accepts(Some(s)))
+                .collect()
+        };
+        assert_eq!(flown(Pilot::Planner), [Planner, Failsafe]);
+        assert_eq!(flown(Pilot::Explorer), [Explorer]);
+        assert_eq!(flown(Pilot::Manual), [Manual]);
+        assert!(
+            !Pilot::Planner.accepts(None),
+            "an unknown source is not flown"
+        );
     }
 }

@@ -11,7 +11,7 @@ mod link_machine;
 mod run;
 mod telemetry;
 
-pub use config::{is_local, LinkConfig};
+pub use config::{is_local, LinkConfig, Pilot};
 pub use link_machine::{
     Action, Counters, Input, LinkMachine, Start, AIRBORNE_CM, FIRST_STATE_WAIT, HOVER,
     LAND_REPLY_WAIT, LAND_TRIES, STATE_SILENCE, TAKEOFF_TRIES,

@@ -83,12 +83,25 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
     let mut watchdog = CommandWatchdog::new(period_ns);
     let mut events = Vec::new();
     let mut stopping = false;
+    // Commands of a source the mission does not let fly (`[tello_link] pilot`).
+    let mut not_pilot = 0u64;
     let result = loop {
         commands.wait_wakeup(POLL)?;
         let started = Instant::now();
         let now_ns = runtime::monotonic_ns();
         commands.drain(|c| {
-            let _ = watchdog.offer(&c, now_ns);
+            if cfg.pilot.accepts(c.source()) {
+                let _ = watchdog.offer(&c, now_ns);
+            } else {
+                if not_pilot == 0 {
+                    tracing::warn!(
+                        source = ?c.source(),
+                        "a command not from the pilot ({:?}): not flown",
+                        cfg.pilot
+                    );
+                }
+                not_pilot += 1;
+            }
         })?;
         let now = Instant::now();
         events.clear();
@@ -124,6 +137,12 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
     };
     let _ = health.report(&mut stats, ProcessState::Stopping, 0);
     print_counters(&client, &watchdog, &machine);
+    if not_pilot > 0 {
+        println!(
+            "tello_link: {not_pilot} commands not flown: their source is not the pilot ({:?})",
+            cfg.pilot
+        );
+    }
     runtime::linger();
     match result {
         Ok(()) => Ok(ExitCode::SUCCESS),

@@ -12,8 +12,8 @@ use shared_types::topics::SIM_GROUND_TRUTH;
 use crate::episodes::EpisodeReader;
 pub use crate::episodes::PairingCounts;
 
-/// Name of the metadata record that makes a log a dataset (its latent label, task, source).
-pub const DATASET_METADATA: &str = "dataset";
+use flight_log::dataset_record::{LATENT_KEY, NAME_KEY, SOURCE_KEY, SOURCE_REAL, SOURCE_SIMULATOR};
+pub use flight_log::DATASET_METADATA;
 
 /// Why a dataset could not be read; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -104,17 +104,17 @@ impl Source {
     /// The name in a `dataset` record's `source` key.
     pub fn name(self) -> &'static str {
         match self {
-            Source::Simulator => "simulator",
-            Source::Real => "real",
+            Source::Simulator => SOURCE_SIMULATOR,
+            Source::Real => SOURCE_REAL,
         }
     }
 
     /// The source a `dataset` record names, or else what the log shows: a simulated flight
     /// logs the simulator's ground truth, a real one cannot.
     fn of(meta: Option<&BTreeMap<String, String>>, has_truth: bool) -> Self {
-        match meta.and_then(|m| m.get("source")).map(String::as_str) {
-            Some("real") => Source::Real,
-            Some("simulator") => Source::Simulator,
+        match meta.and_then(|m| m.get(SOURCE_KEY)).map(String::as_str) {
+            Some(SOURCE_REAL) => Source::Real,
+            Some(SOURCE_SIMULATOR) => Source::Simulator,
             _ if has_truth => Source::Simulator,
             _ => Source::Real,
         }
@@ -230,17 +230,18 @@ pub fn label_and_name(
     meta: &BTreeMap<String, String>,
     path: &Path,
 ) -> Result<(Vec<f32>, String), DatasetError> {
-    let label_text = meta.get("latent").ok_or_else(|| DatasetError::NoLabel {
+    let label_text = meta.get(LATENT_KEY).ok_or_else(|| DatasetError::NoLabel {
         path: path.to_owned(),
     })?;
-    let label = label_text
-        .split(',')
-        .map(|s| s.trim().parse::<f32>())
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|_| DatasetError::BadLabel {
+    let label = flight_log::dataset_record::parse_latent(label_text).map_err(|_| {
+        DatasetError::BadLabel {
             path: path.to_owned(),
             label: label_text.clone(),
-        })?;
+        }
+    })?;
+    if let Some(name) = meta.get(NAME_KEY) {
+        return Ok((label, name.clone()));
+    }
     let number = |key: &str| meta.get(key).and_then(|v| v.parse::<f64>().ok());
     let name = match (
         label.len(),

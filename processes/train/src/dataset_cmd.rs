@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use clap::{Subcommand, ValueEnum};
+use flight_log::dataset_record::{format_latent, LATENT_KEY, NAME_KEY, SOURCE_KEY};
 use flight_log::RunMetadata;
 use train::dataset::{self, Source, DATASET_METADATA};
 
@@ -162,8 +163,7 @@ fn label(log: &Path, out: Option<&Path>, request: &LabelRequest<'_>) -> anyhow::
     // with the label it has, if any, else with the new one).
     let given = own.is_none().then_some(request.latent);
     let d = dataset::read(log, given).map_err(|e| anyhow::anyhow!("not labelled: {e}"))?;
-    let latent: Vec<String> = request.latent.iter().map(f32::to_string).collect();
-    record.insert("latent".into(), latent.join(","));
+    record.insert(LATENT_KEY.into(), format_latent(request.latent));
     let stem = log.file_stem().unwrap_or(log.as_os_str()).to_string_lossy();
     let name = request.name.map_or_else(
         || {
@@ -174,9 +174,9 @@ fn label(log: &Path, out: Option<&Path>, request: &LabelRequest<'_>) -> anyhow::
         },
         str::to_owned,
     );
-    record.insert("name".into(), name);
+    record.insert(NAME_KEY.into(), name);
     let source = request.source.unwrap_or(d.source);
-    record.insert("source".into(), source.name().into());
+    record.insert(SOURCE_KEY.into(), source.name().into());
     write_labelled(
         log,
         out,

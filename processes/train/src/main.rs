@@ -127,10 +127,7 @@ struct Label(Vec<f32>);
 
 /// A latent label: numbers separated by commas.
 fn parse_label(text: &str) -> Result<Label, String> {
-    text.split(',')
-        .map(|s| s.trim().parse::<f32>().map_err(|e| format!("{s:?}: {e}")))
-        .collect::<Result<_, _>>()
-        .map(Label)
+    flight_log::dataset_record::parse_latent(text).map(Label)
 }
 
 /// Which `--data` each `--label` follows: an error names a label before any file, or a

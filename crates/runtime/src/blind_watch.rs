@@ -1,6 +1,6 @@
-//! [`BlindWatch`]: in real time, how long the planner has not seen the payload, and whether
-//! it has given up commanding (so the drone side hovers and then lands, rather than hover
-//! blind until the battery is flat).
+//! [`BlindWatch`]: in real time, how long a commanding node (the planner, the explorer) has
+//! not seen the payload, and whether it has given up commanding (so the drone side hovers
+//! and then lands, rather than hover blind until the battery is flat).
 
 /// Since when the payload has been out of sight, against a limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
