@@ -14,7 +14,7 @@ use crate::bus::BusConfig;
 /// other section is named for the process that reads it (`[mpc_planner]`), so adding a
 /// process adds no name here; the launcher checks each against the processes it can start
 /// ([`MissionFile::check_sections`]).
-pub const RUN_SECTIONS: &[&str] = &["bus", "clock", "dataset", "launch", "model"];
+pub const RUN_SECTIONS: &[&str] = &["bus", "clock", "dataset", "launch", "model", "preflight"];
 
 /// Loading or validating configuration failed.
 #[derive(Debug, thiserror::Error)]

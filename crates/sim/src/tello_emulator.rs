@@ -72,6 +72,8 @@ pub struct EmulatorConfig {
     pub auto_land: Duration,
     /// Period of state packets.
     pub state_period: Duration,
+    /// The battery's charge when the emulator starts (%): it then drains with motor time.
+    pub battery_start_pct: f64,
 }
 
 impl EmulatorConfig {
@@ -85,6 +87,7 @@ impl EmulatorConfig {
             seed: 1,
             auto_land: Duration::from_secs_f64(AUTO_LAND_S),
             state_period: Duration::from_millis(100),
+            battery_start_pct: 100.0,
         }
     }
 }
@@ -595,7 +598,7 @@ impl TelloEmulator {
 
     fn battery_pct(&self) -> f64 {
         // About 12 minutes of motor time on a full battery.
-        (100.0 - self.motor_time.as_secs_f64() / 7.2).max(0.0)
+        (self.cfg.battery_start_pct - self.motor_time.as_secs_f64() / 7.2).clamp(0.0, 100.0)
     }
 
     fn height_m(&self) -> f64 {

@@ -66,6 +66,11 @@ impl Estimator {
         })
     }
 
+    /// The hash of the model file it infers through (each estimate carries it).
+    pub fn model_hash(&self) -> u64 {
+        self.model_hash
+    }
+
     /// The configuration.
     pub fn config(&self) -> &EstimatorConfig {
         &self.cfg

@@ -106,6 +106,11 @@ impl PlannerNode {
         })
     }
 
+    /// The hash of the model file flown (`None`: PID, no model).
+    pub fn model_hash(&self) -> Option<u64> {
+        self.model_hash
+    }
+
     fn set_latent(&mut self, e: &LatentEstimate) {
         // z means something only to the model it was inferred through.
         if e.model_hash != 0 && Some(e.model_hash) != self.model_hash {

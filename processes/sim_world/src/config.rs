@@ -4,7 +4,7 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use runtime::config::MissionFile;
 use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
@@ -53,6 +53,11 @@ pub struct SimWorldConfig {
     /// ("pixels" only).
     #[serde(default)]
     pub frozen_frames: Vec<[f64; 2]>,
+    /// The rig on its stand (`sim_world stand`, link mode with rendered frames): before a
+    /// take-off the camera shows the payload hanging at the start pose, as a real camera sees
+    /// the payload held in view for `preflight`. Not a mission key.
+    #[serde(skip)]
+    pub stand: bool,
 }
 
 /// `[[sim_world.payload_events]]`: the payload changes at a time of the flight.
@@ -84,6 +89,7 @@ pub enum PayloadEventKind {
 }
 
 /// `[sim_world.link]`: the emulated Tello of "link" mode.
+#[serde_inline_default]
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinkModeConfig {
@@ -96,6 +102,10 @@ pub struct LinkModeConfig {
     /// the whole flight); none outside every window. Windows may not overlap.
     #[serde(default)]
     pub faults: Vec<LinkFaultWindow>,
+    /// The emulated battery's charge at start (%; a low one rehearses `preflight` and the
+    /// link's refusal to take off).
+    #[serde_inline_default(100.0)]
+    pub battery_pct: f64,
 }
 
 /// `[[sim_world.link.faults]]`: the link's faults from `from_s` to `to_s` seconds after
@@ -211,6 +221,12 @@ impl SimWorldConfig {
                 .into());
         }
         if let Some(link) = &cfg.link {
+            if !(0.0..=100.0).contains(&link.battery_pct) {
+                bail!(mission.invalid(
+                    "sim_world.link.battery_pct",
+                    "must be a percentage in 0..=100"
+                ));
+            }
             for (i, w) in link.faults.iter().enumerate() {
                 let key = format!("sim_world.link.faults[{i}]");
                 // An open end (never) is allowed here; NaN fails the comparison.

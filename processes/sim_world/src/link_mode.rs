@@ -30,6 +30,7 @@ pub(crate) fn link(
     ecfg.world = cfg.world.clone();
     ecfg.seed = seed;
     ecfg.faults = link_cfg.faults_at(0.0);
+    ecfg.battery_start_pct = link_cfg.battery_pct;
     let mut emulator =
         TelloEmulator::bind(ecfg).context("sim_world.link: starting the emulated Tello")?;
     println!("tello emulator listening on {}", emulator.local_addr()?);
@@ -42,6 +43,12 @@ pub(crate) fn link(
     let mut next_truth_ns = 0;
     let mut frames = Vec::new();
     let mut was_hovering = true;
+    // `stand`: a copy of the world at its start, hovering, whose frames the camera shows
+    // until a take-off.
+    let mut stand = cfg
+        .stand
+        .then(|| (emulator.world().clone(), Instant::now()));
+    let mut stand_out = Vec::new();
     while !shutdown.requested() {
         let started = Instant::now();
         frames.clear();
@@ -54,6 +61,10 @@ pub(crate) fn link(
         let world = emulator.world();
         let t = world.time_ns();
         if !emulator.flying() {
+            if let Some((world, since)) = stand.as_mut().filter(|_| offset_ns.is_none()) {
+                stand_frames(world, since, period_ns, &mut stand_out, camera, ports)?;
+                std::thread::sleep(Duration::from_millis(2));
+            }
             if offset_ns.is_some() {
                 println!("sim_world link: the drone landed");
                 // Keep answering a moment: the link may retry `land` if its reply was lost.
@@ -65,6 +76,7 @@ pub(crate) fn link(
             }
             continue;
         }
+        stand = None;
         let offset = *offset_ns.get_or_insert_with(|| runtime::monotonic_ns().saturating_sub(t));
         for (f, payload) in &frames {
             let mut o = *f;
@@ -103,4 +115,37 @@ pub(crate) fn link(
         e.received, e.sent, e.dropped, e.duplicated, e.reordered, e.malformed, e.silenced, e.auto_landings, e.takeoffs
     );
     Ok(summary)
+}
+
+/// A frame of the world and the payload's position in it, to render.
+type WorldFrame = (
+    shared_types::PayloadObservation,
+    Option<nalgebra::Vector3<f64>>,
+);
+
+/// Advances the stand's world to now (hovering, no command) and renders its frames,
+/// stamped on the monotonic clock (`frames`: reused).
+fn stand_frames(
+    world: &mut sim::SimWorld,
+    since: &mut Instant,
+    period_ns: u64,
+    frames: &mut Vec<WorldFrame>,
+    camera: &mut CameraOut,
+    ports: &mut Ports,
+) -> anyhow::Result<()> {
+    let dt = since.elapsed().as_secs_f64();
+    *since = Instant::now();
+    frames.clear();
+    world.advance_with(nalgebra::Vector3::zeros(), dt, |o, p| {
+        frames.push((*o, p.copied()))
+    });
+    let offset = runtime::monotonic_ns().saturating_sub(world.time_ns());
+    for (f, payload) in frames.iter() {
+        let mut o = *f;
+        o.header.stamp_ns = f.frame_stamp_ns + offset;
+        o.header.step = o.header.stamp_ns / period_ns;
+        o.frame_stamp_ns = o.header.stamp_ns;
+        camera.frame(&mut ports.observation, &o, payload.as_ref())?;
+    }
+    Ok(())
 }

@@ -26,6 +26,10 @@ enum Command {
     /// Fly the 12-D quadcopter with random set-points and write a dataset per payload mass
     /// (the report's mass experiment).
     CollectQuad(collect_quad::CollectQuadArgs),
+    /// The rig on its stand, for rehearsing `preflight` without a drone: the emulated Tello
+    /// answers on the ground, and until a take-off the rendered camera shows the payload
+    /// hanging at the start pose (link mode with `camera = "pixels"`).
+    Stand,
 }
 
 fn main() -> ExitCode {
@@ -59,6 +63,15 @@ fn main() -> ExitCode {
                 println!("wrote {}: {} transitions", d.path.display(), d.transitions);
             }
             return Ok(ExitCode::SUCCESS);
+        }
+        if let Some(Command::Stand) = &cli.command {
+            if cfg.link.is_none() || cfg.camera != sim_world::camera_out::CameraMode::Pixels {
+                anyhow::bail!(
+                    "sim_world stand needs the emulated Tello and rendered frames: \
+                     [sim_world.link] and camera = \"pixels\" (config/sim_rig.toml)"
+                );
+            }
+            cfg.stand = true;
         }
         let ctx = cli.process.start("sim_world")?;
         run::run(&cfg, &ctx)
