@@ -141,6 +141,11 @@ pub struct LaunchConfig {
     /// started first, stops last and hears everyone's last words).
     #[serde(default)]
     pub stop: Option<Vec<String>>,
+    /// The process given the launcher's terminal (its keys: `teleop`). The terminal's
+    /// Ctrl-C then reaches that process, not the launcher; teleop takes it as quit, and its
+    /// end ends the run in order.
+    #[serde(default)]
+    pub terminal: Option<String>,
 }
 
 /// How a process that died during a run is started again.
@@ -371,6 +376,14 @@ impl MissionFile {
                 return Err(self.invalid(
                     "launch.stop",
                     "must name each process of `launch.processes` once",
+                ));
+            }
+        }
+        if let Some(t) = launch.terminal.as_ref() {
+            if !launch.processes.contains(t) {
+                return Err(self.invalid(
+                    "launch.terminal",
+                    format!("{t:?} is not one of `launch.processes`"),
                 ));
             }
         }

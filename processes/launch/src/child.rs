@@ -55,6 +55,11 @@ impl ChildGuard {
         Some(BufReader::new(out).lines())
     }
 
+    /// Takes the child's stdin (if it was piped), to write to it.
+    pub fn stdin(&mut self) -> Option<std::process::ChildStdin> {
+        self.child.as_mut()?.stdin.take()
+    }
+
     /// Sends `signal` (e.g. `libc::SIGINT`).
     pub fn signal(&self, signal: i32) {
         if let Some(c) = &self.child {

@@ -8,7 +8,8 @@
 //! - [`process_set`]: the processes, each in a process group of its own, their output kept;
 //! - [`supervise`]: starting them in order (the logger first, waited for), the restart
 //!   policies, the end of the run (deadline, signal, a process ending) and the ordered stop;
-//! - [`child`]: a child that never outlives its owner.
+//! - [`child`]: a child that never outlives its owner;
+//! - [`terminal`]: the terminal handed to the process that reads keys (teleop).
 #![warn(missing_docs)]
 
 pub mod child;
@@ -16,6 +17,7 @@ pub mod model_prep;
 pub mod process_set;
 pub mod run_plan;
 pub mod supervise;
+pub mod terminal;
 
 /// The process that records the run: started first and waited for (its log file appears
 /// once it has subscribed to every topic), given `--output`, stopped last by default.

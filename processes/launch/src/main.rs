@@ -101,6 +101,7 @@ fn launch_main(cli: &Cli) -> anyhow::Result<ExitCode> {
     if let Some(label) = &cli.label {
         set = set.with_logger_args(&["--label", label]);
     }
+    set = set.with_terminal(plan.launch.terminal.as_deref());
     eprintln!(
         "launch: run {}: {} (prefix {})",
         run.id,
@@ -112,7 +113,13 @@ fn launch_main(cli: &Cli) -> anyhow::Result<ExitCode> {
         shutdown,
     };
     let started = std::time::Instant::now();
-    let outcome = supervise(&mut set, &plan.launch, &until, &mut show)?;
+    let outcome = supervise(&mut set, &plan.launch, &until, &mut show);
+    if plan.launch.terminal.is_some() {
+        if let Err(e) = launch::terminal::take_back() {
+            eprintln!("launch: could not take the terminal back: {e}");
+        }
+    }
+    let outcome = outcome?;
     eprintln!("launch: run took {} s", started.elapsed().as_secs());
     Ok(finish(
         &outcome,

@@ -57,6 +57,8 @@ pub struct ProcessSet {
     log_stem: Option<String>,
     /// Flags for the logger alone (`--label`).
     logger_args: Vec<String>,
+    /// The process given the terminal (`[launch] terminal`).
+    terminal: Option<String>,
     /// Every instance spawned, in spawn order.
     pub procs: Vec<Proc>,
     lines: Arc<Mutex<Vec<Line>>>,
@@ -94,6 +96,7 @@ impl ProcessSet {
             output: Output::Files,
             log_stem: None,
             logger_args: Vec::new(),
+            terminal: None,
             procs: Vec::new(),
             lines: Arc::new(Mutex::new(Vec::new())),
             logs: Vec::new(),
@@ -111,6 +114,13 @@ impl ProcessSet {
     /// `<stem>-N.mcap`) instead of `run-N.mcap`.
     pub fn with_log_stem(mut self, stem: &str) -> Self {
         self.log_stem = Some(stem.to_owned());
+        self
+    }
+
+    /// `name`, once started, has the terminal (its group is the foreground; see
+    /// [`crate::terminal`]).
+    pub fn with_terminal(mut self, name: Option<&str>) -> Self {
+        self.terminal = name.map(str::to_owned);
         self
     }
 
@@ -160,6 +170,12 @@ impl ProcessSet {
             cmd.stderr(Stdio::from(stderr));
         }
         let mut guard = ChildGuard::spawn(name, &mut cmd)?;
+        if self.terminal.as_deref() == Some(name) {
+            // Its own group (process_group(0) above): the pid is the group's id.
+            if let Err(e) = crate::terminal::give_to(guard.pid()) {
+                eprintln!("launch: could not hand the terminal to {name}: {e}");
+            }
+        }
         if let Some(out) = guard.stdout_lines() {
             let lines = Arc::clone(&self.lines);
             let process = name.to_owned();

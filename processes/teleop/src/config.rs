@@ -1,0 +1,41 @@
+//! The `[teleop]` section.
+
+use anyhow::bail;
+use runtime::config::{ConfigError, MissionFile};
+use serde::Deserialize;
+use serde_inline_default::serde_inline_default;
+
+/// The `[teleop]` section (every key has a default; the section may be absent).
+#[serde_inline_default]
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopConfig {
+    /// The command a key gives its axis (normalised, 0..=1).
+    #[serde_inline_default(0.4)]
+    pub speed: f32,
+    /// An axis drops to zero this long after its key last came (s): a held key repeats, a
+    /// released one stops the drone.
+    #[serde_inline_default(0.5)]
+    pub dead_man_s: f64,
+}
+
+impl TeleopConfig {
+    /// Reads and checks `[teleop]`.
+    pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
+        let table = match mission.section_table("teleop") {
+            Err(ConfigError::MissingSection { .. }) => toml::Table::new(),
+            other => other?,
+        };
+        let cfg: TeleopConfig = mission.deserialize_section("teleop", table)?;
+        if !(cfg.speed.is_finite() && cfg.speed > 0.0 && cfg.speed <= 1.0) {
+            bail!(mission.invalid("teleop.speed", "must be in (0, 1]"));
+        }
+        if !(cfg.dead_man_s.is_finite() && cfg.dead_man_s > 0.0 && cfg.dead_man_s <= 2.0) {
+            bail!(mission.invalid(
+                "teleop.dead_man_s",
+                "must be in (0, 2] seconds: longer, a released key would fly on"
+            ));
+        }
+        Ok(cfg)
+    }
+}

@@ -1,0 +1,152 @@
+//! The real `teleop` binary driven by scripted keys on its stdin (a pipe: no raw mode): its
+//! commands on the bus are the keys' (source manual), they drop to zero 0.5 s after the last
+//! key (the dead-man rule), space stops at once, and `q` ends it cleanly.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use harness::{bin, DomainGuard, TempDir};
+use shared_types::topics::VELOCITY_COMMAND;
+use shared_types::{CommandSource, VelocityCommand};
+
+/// Every command received until `until`, with when it came.
+fn collect(
+    sub: &runtime::Subscriber<VelocityCommand>,
+    until: Instant,
+    into: &mut Vec<(Instant, VelocityCommand)>,
+) {
+    while Instant::now() < until {
+        sub.drain(|c| into.push((Instant::now(), c))).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn scripted_keys_fly_their_axes_and_silence_stops_the_drone_within_the_dead_man_time() {
+    let tmp = TempDir::new("teleop").unwrap();
+    let domain = DomainGuard::new("teleop");
+    let mission = harness::write_mission(
+        tmp.path(),
+        domain.prefix(),
+        "[clock]\nmode = \"realtime\"\nperiod_s = 0.25\n\n[teleop]\nspeed = 0.4\ndead_man_s = 0.5\n",
+    )
+    .unwrap();
+    let bus_cfg = runtime::config::MissionFile::load(&mission)
+        .unwrap()
+        .bus()
+        .unwrap();
+    let bus = runtime::Bus::open(&bus_cfg, "test").unwrap();
+    let sub = bus.subscriber(VELOCITY_COMMAND, 64).unwrap();
+    let mut child = Command::new(bin("teleop"))
+        .arg("--config")
+        .arg(&mission)
+        .stdin(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut keys = child.stdin.take().unwrap();
+    let mut got = Vec::new();
+    // Up and running: commands come, all zero.
+    collect(&sub, Instant::now() + Duration::from_secs(3), &mut got);
+    assert!(!got.is_empty(), "no command from teleop");
+    assert!(got.iter().all(|(_, c)| [c.vx, c.vy, c.vz] == [0.0; 3]));
+
+    // `d` held (repeating every 50 ms) for 1.5 s, then `w` for 1 s: right, then forward.
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1500) {
+        keys.write_all(b"d").unwrap();
+        collect(&sub, Instant::now() + Duration::from_millis(50), &mut got);
+    }
+    let last_d = Instant::now();
+    while last_d.elapsed() < Duration::from_millis(1500) {
+        keys.write_all(b"\x1b[A").unwrap(); // ↑: forward
+        collect(&sub, Instant::now() + Duration::from_millis(50), &mut got);
+    }
+    let last_key = Instant::now();
+    collect(&sub, Instant::now() + Duration::from_millis(1500), &mut got);
+
+    let flown: Vec<(f64, [f32; 3])> = got
+        .iter()
+        .filter(|(at, _)| *at >= t0)
+        .map(|(at, c)| {
+            assert_eq!(c.source(), Some(CommandSource::Manual));
+            (at.duration_since(t0).as_secs_f64(), [c.vx, c.vy, c.vz])
+        })
+        .collect();
+    let d_s = last_d.duration_since(t0).as_secs_f64();
+    let key_s = last_key.duration_since(t0).as_secs_f64();
+    // While `d` repeats (after its first tick), right at 0.4.
+    assert!(
+        flown
+            .iter()
+            .filter(|(t, _)| (0.3..d_s).contains(t))
+            .all(|(_, c)| *c == [0.4, 0.0, 0.0]),
+        "{flown:?}"
+    );
+    // Forward while ↑ repeats; right dropped within the dead-man time (plus a tick).
+    assert!(
+        flown
+            .iter()
+            .filter(|(t, _)| (d_s + 0.8..key_s).contains(t))
+            .all(|(_, c)| *c == [0.0, 0.4, 0.0]),
+        "{flown:?}"
+    );
+    // Silence: every axis zero 0.5 s after the last key, plus a tick (0.25 s) and up to
+    // 0.25 s of scheduling on a loaded machine (the unit test checks the 0.5 s exactly).
+    let after: Vec<_> = flown.iter().filter(|(t, _)| *t > key_s + 1.0).collect();
+    assert!(after.len() >= 2, "{flown:?}");
+    assert!(after.iter().all(|(_, c)| *c == [0.0; 3]), "{flown:?}");
+    let moving_until = flown
+        .iter()
+        .filter(|(_, c)| *c != [0.0; 3])
+        .map(|(t, _)| *t)
+        .fold(0.0, f64::max);
+    assert!(
+        moving_until <= key_s + 1.0,
+        "a command moved {:.2} s after the last key",
+        moving_until - key_s
+    );
+
+    // Space stops at once; q quits cleanly.
+    space_stops_and_q_quits(&mut keys, &sub, &mut child);
+    drop(sub);
+    drop(bus);
+    // The last one out closes the domain (a run's logger does it), and nothing is left.
+    runtime::close_domain(&bus_cfg).unwrap();
+    assert!(harness::wait_for_no_leftovers(domain.prefix(), Duration::from_secs(3)).is_empty());
+}
+
+/// `r`, then space: zero within a tick (and scheduling); then `q`: a clean exit.
+fn space_stops_and_q_quits(
+    keys: &mut std::process::ChildStdin,
+    sub: &runtime::Subscriber<VelocityCommand>,
+    child: &mut std::process::Child,
+) {
+    let mut got = Vec::new();
+    keys.write_all(b"r").unwrap();
+    collect(sub, Instant::now() + Duration::from_millis(300), &mut got);
+    keys.write_all(b" ").unwrap();
+    let space = Instant::now();
+    let mut rest = Vec::new();
+    collect(sub, Instant::now() + Duration::from_millis(600), &mut rest);
+    assert!(
+        rest.iter()
+            .filter(|(at, _)| at.duration_since(space) > Duration::from_millis(300))
+            .all(|(_, c)| [c.vx, c.vy, c.vz] == [0.0; 3]),
+        "{rest:?}"
+    );
+    keys.write_all(b"q").unwrap();
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "teleop did not quit on q"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status}");
+}
