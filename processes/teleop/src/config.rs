@@ -17,6 +17,10 @@ pub struct TeleopConfig {
     /// released one stops the drone.
     #[serde_inline_default(0.5)]
     pub dead_man_s: f64,
+    /// A gamepad (`[teleop.gamepad]`); absent, the default one is used if its device
+    /// exists.
+    #[serde(default)]
+    pub gamepad: Option<crate::gamepad::GamepadConfig>,
 }
 
 impl TeleopConfig {
@@ -36,6 +40,19 @@ impl TeleopConfig {
                 "must be in (0, 2] seconds: longer, a released key would fly on"
             ));
         }
+        if let Some(g) = &cfg.gamepad {
+            if !(0.0..1.0).contains(&g.deadzone) {
+                bail!(mission.invalid("teleop.gamepad.deadzone", "must be in [0, 1)"));
+            }
+        }
         Ok(cfg)
+    }
+
+    /// The gamepad to read: the configured one, or the default device if it exists.
+    pub fn pad(&self) -> Option<crate::gamepad::GamepadConfig> {
+        self.gamepad.clone().or_else(|| {
+            let default: crate::gamepad::GamepadConfig = toml::from_str("").ok()?;
+            default.device.exists().then_some(default)
+        })
     }
 }

@@ -1,4 +1,5 @@
-//! `teleop`: the drone flown by hand through the pipeline, by keyboard. The terminal is put
+//! `teleop`: the drone flown by hand through the pipeline, by keyboard (or a gamepad,
+//! [`gamepad`], while its enable button is held). The terminal is put
 //! in raw mode; a reader thread decodes the keys ([`keys`]) and hands them over a channel to
 //! the node ([`TeleopNode`]), which each control tick turns them into a `VelocityCommand` of
 //! source `manual` ([`Sticks`]: each axis holds while its key repeats and drops to zero
@@ -9,6 +10,8 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod gamepad;
+pub mod input;
 pub mod keys;
 mod node;
 pub mod sticks;

@@ -7,7 +7,8 @@ use shared_types::topics::{PAYLOAD_OBSERVATION, VELOCITY_COMMAND};
 use shared_types::{CommandSource, PayloadObservation, VelocityCommand, NO_FRAME};
 
 use crate::config::TeleopConfig;
-use crate::keys::Key;
+use crate::gamepad::{GamepadConfig, Pad};
+use crate::input::Input;
 use crate::sticks::{action, Action, Sticks};
 
 /// One tick's inputs.
@@ -24,22 +25,56 @@ pub struct TeleopOutputs {
     pub command: Option<VelocityCommand>,
 }
 
-/// The sticks, the keys coming in, and the run's shutdown (which `q` requests).
+/// The sticks, the pad, the inputs coming in, and the run's shutdown (which `q` requests).
 pub struct TeleopNode {
     sticks: Sticks,
-    keys: Receiver<(Key, u64)>,
+    speed: f32,
+    pad: Option<(GamepadConfig, Pad)>,
+    keys: Receiver<(Input, u64)>,
     shutdown: Shutdown,
     newest: Option<PayloadObservation>,
 }
 
 impl TeleopNode {
-    /// The node of `cfg`, its keys (with their monotonic arrival, ns) from `keys`.
-    pub fn new(cfg: &TeleopConfig, keys: Receiver<(Key, u64)>, shutdown: Shutdown) -> Self {
+    /// The node of `cfg`, its inputs (with their monotonic arrival, ns) from `keys`; `pad`:
+    /// the gamepad whose events come there too, if any.
+    pub fn new(
+        cfg: &TeleopConfig,
+        pad: Option<GamepadConfig>,
+        keys: Receiver<(Input, u64)>,
+        shutdown: Shutdown,
+    ) -> Self {
         Self {
             sticks: Sticks::new(cfg.speed, cfg.dead_man_s),
+            speed: cfg.speed,
+            pad: pad.map(|p| (p, Pad::default())),
             keys,
             shutdown,
             newest: None,
+        }
+    }
+
+    fn take(&mut self, input: Input, at_ns: u64) {
+        match input {
+            Input::Key(key) => match action(key) {
+                Some(Action::Quit) => {
+                    tracing::info!("teleop: quit; the run stops and the drone lands");
+                    self.shutdown.request();
+                }
+                Some(a) => self.sticks.press(a, at_ns),
+                None => {}
+            },
+            Input::Pad(e) => {
+                if let Some((_, pad)) = &mut self.pad {
+                    pad.apply(e);
+                }
+            }
+            Input::PadLost => {
+                if let Some((_, pad)) = &mut self.pad {
+                    tracing::warn!("gamepad lost: keys only");
+                    pad.lost();
+                }
+            }
         }
     }
 
@@ -79,18 +114,16 @@ impl Node for TeleopNode {
         if inputs.observation.is_some() {
             self.newest = inputs.observation;
         }
-        while let Ok((key, at_ns)) = self.keys.try_recv() {
-            match action(key) {
-                Some(Action::Quit) => {
-                    tracing::info!("teleop: quit; the run stops and the drone lands");
-                    self.shutdown.request();
-                }
-                Some(a) => self.sticks.press(a, at_ns),
-                None => {}
-            }
+        while let Ok((input, at_ns)) = self.keys.try_recv() {
+            self.take(input, at_ns);
         }
         let (now_ns, period_ns) = (tick.now_ns, tick.period_ns);
-        let c = self.sticks.command(now_ns);
+        // The pad while its enable button is held, else the keys.
+        let c = self
+            .pad
+            .as_ref()
+            .and_then(|(cfg, pad)| pad.command(cfg, self.speed))
+            .unwrap_or_else(|| self.sticks.command(now_ns));
         let (obs_step, obs_frame_seq) = self
             .newest
             .filter(|o| now_ns.saturating_sub(o.header.stamp_ns) <= period_ns)

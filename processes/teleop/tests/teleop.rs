@@ -150,3 +150,101 @@ fn space_stops_and_q_quits(
     };
     assert!(status.success(), "{status}");
 }
+
+/// The newest command at least `after` from now.
+fn newest_after(sub: &runtime::Subscriber<VelocityCommand>, after: Duration) -> [f32; 3] {
+    let mut got = Vec::new();
+    collect(sub, Instant::now() + after, &mut got);
+    let c = got.last().expect("no command").1;
+    [c.vx, c.vy, c.vz]
+}
+
+#[test]
+fn a_gamepad_commands_only_while_its_enable_button_is_held_and_not_once_unplugged() {
+    use teleop::gamepad::JsEvent;
+    let tmp = TempDir::new("teleop_pad").unwrap();
+    let domain = DomainGuard::new("teleop_pad");
+    // The device: a FIFO the test writes joystick events into, as the kernel would.
+    let fifo = tmp.path().join("js0");
+    let c_path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
+    let mission = harness::write_mission(
+        tmp.path(),
+        domain.prefix(),
+        &format!(
+            "[clock]\nmode = \"realtime\"\nperiod_s = 0.25\n\n[teleop]\nspeed = 0.4\n\n\
+             [teleop.gamepad]\ndevice = {:?}\n",
+            fifo.display().to_string()
+        ),
+    )
+    .unwrap();
+    let bus_cfg = runtime::config::MissionFile::load(&mission)
+        .unwrap()
+        .bus()
+        .unwrap();
+    let bus = runtime::Bus::open(&bus_cfg, "test").unwrap();
+    let sub = bus.subscriber(VELOCITY_COMMAND, 64).unwrap();
+    let mut child = Command::new(bin("teleop"))
+        .arg("--config")
+        .arg(&mission)
+        .stdin(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut keys = child.stdin.take().unwrap();
+    // Opens once teleop has it open for reading.
+    let mut pad = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+    let send = |pad: &mut std::fs::File, kind: u8, number: u8, value: i16| {
+        pad.write_all(
+            &JsEvent {
+                value,
+                kind,
+                number,
+            }
+            .to_bytes(0),
+        )
+        .unwrap();
+    };
+    send(&mut pad, 0x82, 0, 0);
+    send(&mut pad, 0x02, 0, 32767); // right, full travel
+    assert_eq!(
+        newest_after(&sub, Duration::from_millis(800)),
+        [0.0; 3],
+        "not enabled"
+    );
+    send(&mut pad, 0x01, 4, 1); // the enable button
+    assert_eq!(
+        newest_after(&sub, Duration::from_millis(800)),
+        [0.4, 0.0, 0.0]
+    );
+    send(&mut pad, 0x01, 4, 0);
+    assert_eq!(
+        newest_after(&sub, Duration::from_millis(800)),
+        [0.0; 3],
+        "released"
+    );
+    send(&mut pad, 0x01, 4, 1);
+    assert_eq!(
+        newest_after(&sub, Duration::from_millis(800)),
+        [0.4, 0.0, 0.0]
+    );
+    drop(pad); // unplugged
+    assert_eq!(
+        newest_after(&sub, Duration::from_millis(800)),
+        [0.0; 3],
+        "unplugged"
+    );
+    keys.write_all(b"q").unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "teleop did not quit on q"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(sub);
+    drop(bus);
+    runtime::close_domain(&bus_cfg).unwrap();
+    assert!(harness::wait_for_no_leftovers(domain.prefix(), Duration::from_secs(3)).is_empty());
+}
