@@ -328,6 +328,15 @@ impl MissionFile {
         self.deserialize(name, toml::Value::Table(value))
     }
 
+    /// Section `name`, an absent one read as an empty table: every key its serde default (a
+    /// section whose keys all have one, written on their fields, needs no `Default` too).
+    pub fn section_or_empty<T: DeserializeOwned>(&self, name: &str) -> Result<T, ConfigError> {
+        match self.table.get(name) {
+            Some(value) => self.deserialize(name, value.clone()),
+            None => self.deserialize(name, toml::Value::Table(toml::Table::new())),
+        }
+    }
+
     /// Section `name`, or the type's default when absent.
     pub fn section_or_default<T: DeserializeOwned + Default>(
         &self,

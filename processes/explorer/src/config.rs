@@ -48,12 +48,7 @@ pub struct ExplorerConfig {
 impl ExplorerConfig {
     /// Reads and checks `[explorer]` (every key has a default; the section may be absent).
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
-        // Absent, it is an empty section: every key's default.
-        let table = match mission.section_table("explorer") {
-            Err(runtime::config::ConfigError::MissingSection { .. }) => toml::Table::new(),
-            other => other?,
-        };
-        let cfg: ExplorerConfig = mission.deserialize_section("explorer", table)?;
+        let cfg: ExplorerConfig = mission.section_or_empty("explorer")?;
         if !(cfg.max_command.is_finite() && cfg.max_command > 0.0 && cfg.max_command <= 1.0) {
             bail!(mission.invalid("explorer.max_command", "must be in (0, 1]"));
         }

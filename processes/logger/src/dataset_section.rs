@@ -7,11 +7,11 @@ use flight_log::dataset_record::{
     format_latent, LATENT_KEY, NAME_KEY, SOURCE_KEY, SOURCE_REAL, SOURCE_SIMULATOR,
 };
 use flight_log::RunMetadata;
-use runtime::config::{ConfigError, MissionFile};
+use runtime::config::MissionFile;
 use serde::Deserialize;
 
 /// The `[dataset]` section.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DatasetSection {
     /// The task's latent label (`[1.0]`; `[length, mass]` on the family's scale).
@@ -32,10 +32,7 @@ pub fn dataset_record(
     mission: &MissionFile,
     label: Option<&[f32]>,
 ) -> anyhow::Result<Option<RunMetadata>> {
-    let section: DatasetSection = match mission.section_table("dataset") {
-        Err(ConfigError::MissingSection { .. }) => DatasetSection::default(),
-        table => mission.deserialize_section("dataset", table?)?,
-    };
+    let section: DatasetSection = mission.section_or_empty("dataset")?;
     if let Some(source) = section.source.as_deref() {
         if source != SOURCE_REAL && source != SOURCE_SIMULATOR {
             bail!(mission.invalid(

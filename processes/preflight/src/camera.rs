@@ -53,10 +53,11 @@ impl Watched {
     }
 }
 
-/// The camera's two items. `bus`: where shared-memory frames come from (`source = shm`).
+/// The camera's two items. `bus`: where shared-memory frames come from (`source = shm`; a
+/// node is opened on it only then).
 pub fn check_camera(
     tracker: &TrackerProcessConfig,
-    bus: Option<&runtime::Bus>,
+    bus: &runtime::BusConfig,
     period_ns: u64,
     cfg: &PreflightConfig,
 ) -> Vec<Check> {
@@ -69,9 +70,12 @@ pub fn check_camera(
                 Check::fail(TRACK, "not checked: no camera"),
             ]
         }
-        Ok(OpenedSource::Shm) => match bus {
-            Some(bus) => watch_shared(bus, &mut observer, track_ns, cfg),
-            None => Err("no bus to read shared frames from".to_owned()),
+        Ok(OpenedSource::Shm) => match runtime::Bus::open(bus, "preflight.camera") {
+            Ok(bus) => watch_shared(&bus, &mut observer, track_ns, cfg),
+            Err(e) => Err(format!(
+                "opening the bus {:?} for its frames: {e}",
+                bus.prefix
+            )),
         },
         Ok(OpenedSource::Live(mut src) | OpenedSource::Recording(mut src)) => {
             watch_source(src.as_mut(), &mut observer, track_ns, cfg)

@@ -43,9 +43,8 @@ pub fn check(mission: &MissionFile, bus: &BusConfig) -> anyhow::Result<Checklist
     }
     if has("camera_tracker") {
         let tracker = camera_tracker::config::TrackerProcessConfig::from_mission(mission)?;
-        let frames_bus = runtime::Bus::open(bus, "preflight.camera").ok();
         let period_ns = mission.clock()?.period_ns();
-        list.extend(check_camera(&tracker, frames_bus.as_ref(), period_ns, &cfg));
+        list.extend(check_camera(&tracker, bus, period_ns, &cfg));
     }
     list.extend([check_model(mission, &launch.processes, launch.seed)]);
     list.extend([check_bus(bus)]);

@@ -1,7 +1,7 @@
 //! The `[preflight]` section: how long each check looks, and its thresholds.
 
 use anyhow::bail;
-use runtime::config::{ConfigError, MissionFile};
+use runtime::config::MissionFile;
 use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
 
@@ -34,11 +34,7 @@ pub struct PreflightConfig {
 impl PreflightConfig {
     /// Reads and checks `[preflight]`.
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
-        let table = match mission.section_table("preflight") {
-            Err(ConfigError::MissingSection { .. }) => toml::Table::new(),
-            other => other?,
-        };
-        let cfg: PreflightConfig = mission.deserialize_section("preflight", table)?;
+        let cfg: PreflightConfig = mission.section_or_empty("preflight")?;
         for (key, v) in [
             ("preflight.track_s", cfg.track_s),
             ("preflight.camera_s", cfg.camera_s),

@@ -123,7 +123,7 @@ type WorldFrame = (
     Option<nalgebra::Vector3<f64>>,
 );
 
-/// Advances the stand's world to now (hovering, no command) and renders its frames,
+/// Advances the stand's world to now (hovering, no command) and renders its newest frame,
 /// stamped on the monotonic clock (`frames`: reused).
 fn stand_frames(
     world: &mut sim::SimWorld,
@@ -140,7 +140,10 @@ fn stand_frames(
         frames.push((*o, p.copied()))
     });
     let offset = runtime::monotonic_ns().saturating_sub(world.time_ns());
-    for (f, payload) in frames.iter() {
+    // The newest frame alone: a loop that fell behind (a loaded machine) skips frames, as a
+    // camera does, rather than render a backlog that makes the next turn later still (and
+    // the emulator's state packets with it).
+    if let Some((f, payload)) = frames.last() {
         let mut o = *f;
         o.header.stamp_ns = f.frame_stamp_ns + offset;
         o.header.step = o.header.stamp_ns / period_ns;

@@ -1,7 +1,7 @@
 //! The `[teleop]` section.
 
 use anyhow::bail;
-use runtime::config::{ConfigError, MissionFile};
+use runtime::config::MissionFile;
 use serde::Deserialize;
 use serde_inline_default::serde_inline_default;
 
@@ -26,11 +26,7 @@ pub struct TeleopConfig {
 impl TeleopConfig {
     /// Reads and checks `[teleop]`.
     pub fn from_mission(mission: &MissionFile) -> anyhow::Result<Self> {
-        let table = match mission.section_table("teleop") {
-            Err(ConfigError::MissingSection { .. }) => toml::Table::new(),
-            other => other?,
-        };
-        let cfg: TeleopConfig = mission.deserialize_section("teleop", table)?;
+        let cfg: TeleopConfig = mission.section_or_empty("teleop")?;
         if !(cfg.speed.is_finite() && cfg.speed > 0.0 && cfg.speed <= 1.0) {
             bail!(mission.invalid("teleop.speed", "must be in (0, 1]"));
         }
