@@ -1,8 +1,9 @@
 //! Collecting data through the real pipeline: `config/explore_sim.toml` under launch.sh for
 //! 60 s (rendered camera, real tracker, the explorer, the real Tello link flying the
-//! emulated drone over loopback UDP). The payload stays inside the image margin, every
-//! command is the explorer's and within its bound, episodes are marked, the log trains as it
-//! is, and the model trained on it loads and plans in the planner.
+//! emulated drone over loopback UDP), labelled on launch.sh's command line. The payload
+//! stays inside the image margin, every command is the explorer's and within its bound,
+//! episodes are marked, the log trains as it is (`train --label` accepts it), and the model
+//! trained on it loads and plans in the planner.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -22,12 +23,18 @@ use shared_types::{
 /// when this was written (the test prints the spans).
 const KEEP_IN_PX: f32 = 60.0;
 
-/// Flies the mission for `seconds` under launch.sh; the log.
-fn fly(mission: &Path, seconds: u32, dir: &Path) -> PathBuf {
+/// Flies the mission for `seconds` under launch.sh, its log labelled `label`; the log.
+fn fly(mission: &Path, seconds: u32, label: &str, dir: &Path) -> PathBuf {
     let out = Command::new(workspace_root().join("scripts/launch.sh"))
         .arg("--config")
         .arg(mission)
-        .args(["--duration", &seconds.to_string(), "--no-build"])
+        .args([
+            "--duration",
+            &seconds.to_string(),
+            "--label",
+            label,
+            "--no-build",
+        ])
         .env("LF_BIN_DIR", bin_dir())
         .output()
         .unwrap();
@@ -89,7 +96,8 @@ fn the_explorer_keeps_the_payload_in_view_and_its_flight_trains_a_model_the_plan
         tmp.path(),
     )
     .unwrap();
-    let log = fly(&mission, 60, tmp.path());
+    // The command line's label replaces the mission's ([dataset] latent = [1.0]).
+    let log = fly(&mission, 60, "0.5", tmp.path());
     let f = read(&log);
 
     // In view: every tracked observation inside the margin, none lost once flying.
@@ -144,15 +152,16 @@ fn the_explorer_keeps_the_payload_in_view_and_its_flight_trains_a_model_the_plan
         f.episodes.len()
     );
 
-    // The log is a dataset as it is, and trains.
+    // The log is a dataset as it is, and trains (its label given again is accepted).
     let check = run(Command::new(bin("train"))
         .args(["dataset", "check"])
         .arg(&log));
-    assert!(check.contains("label [1.0], simulator"), "{check}");
+    assert!(check.contains("label [0.5], simulator"), "{check}");
     let model = tmp.path().join("explored.safetensors");
     run(Command::new(bin("train"))
         .arg("--data")
         .arg(&log)
+        .args(["--label", "0.5"])
         .arg("--out")
         .arg(&model)
         .args([
