@@ -252,6 +252,9 @@ pub struct FlightSummary {
     pub tracked_on_path: usize,
     /// Ticks at which the payload was not tracked.
     pub untracked: usize,
+    /// How close the tracked payload came to the image's edge, px (the least distance of its
+    /// centre to any side, over the ticks; what the explorer's margin keeps).
+    pub edge_margin_px: Option<f64>,
     /// What went wrong, if anything.
     pub failures: Vec<Failure>,
     /// The last latent estimate (with the true latent, if logged).
@@ -384,8 +387,8 @@ impl FlightSummary {
             || flight.ticks.iter().any(|t| {
                 t.obs.is_some_and(|o| {
                     tracked(&o)
-                        && !(0.0..IMAGE_PX.0).contains(&o.u_px)
-                        && !(0.0..IMAGE_PX.1).contains(&o.v_px)
+                        && (!(0.0..IMAGE_PX.0).contains(&o.u_px)
+                            || !(0.0..IMAGE_PX.1).contains(&o.v_px))
                 })
             });
         if left_frame {
@@ -430,6 +433,7 @@ impl FlightSummary {
             phase_error_px,
             tracked_on_path: errors.len(),
             untracked,
+            edge_margin_px: edge_margin_px(flight),
             failures,
             latent_last: flight.latents.last().copied(),
             latent_converged_s: convergence_s(&l[since..], Dims::All),
@@ -456,14 +460,16 @@ impl FlightSummary {
         let epochs: Vec<String> = self.epochs.iter().map(EpochFigures::json).collect();
         let phases: Vec<String> = self.phase_error_px.iter().map(|s| num(*s)).collect();
         format!(
-            "{{\"log\":{:?},\"ticks\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"phase_error_px\":[{}],\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{},\"plans\":{},\"plans_cut_short\":{},\"epochs\":[{}]}}",
+            "{{\"log\":{:?},\"ticks\":{},\"untracked\":{},\"tracking_error_px\":{},\"segment_error_px\":[{}],\"lap_error_px\":[{}],\"laps_completed\":{},\"phase_error_px\":[{}],\"edge_margin_px\":{},\"failures\":[{}],\"latent_final\":{},\"latent_truth\":{},\"latent_converged_s\":{},\"latent_first_within_s\":{},\"missed_deadlines\":{},\"plan_ms_p50\":{},\"plan_ms_p99\":{},\"plans\":{},\"plans_cut_short\":{},\"epochs\":[{}]}}",
             log.display().to_string(),
             self.ticks,
+            self.untracked,
             num(self.tracking_error_px),
             segs.join(","),
             laps.join(","),
             self.laps_completed,
             phases.join(","),
+            num(self.edge_margin_px),
             fails.join(","),
             num(self.latent_last.map(|l| f64::from(l.mean[0]))),
             num(self.latent_last.and_then(|l| l.truth).map(|z| f64::from(z[0]))),
@@ -536,6 +542,20 @@ impl fmt::Display for EpochFigures {
     }
 }
 
+/// The least distance of a tracked tick's payload centre to any side of the image, px.
+fn edge_margin_px(flight: &Flight) -> Option<f64> {
+    flight
+        .ticks
+        .iter()
+        .filter_map(|t| t.obs.filter(tracked))
+        .map(|o| {
+            let (u, v) = (f64::from(o.u_px), f64::from(o.v_px));
+            let (w, h) = (f64::from(IMAGE_PX.0), f64::from(IMAGE_PX.1));
+            u.min(w - u).min(v).min(h - v)
+        })
+        .reduce(f64::min)
+}
+
 impl fmt::Display for FlightSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
@@ -543,6 +563,9 @@ impl fmt::Display for FlightSummary {
             "ticks:            {} ({} untracked)",
             self.ticks, self.untracked
         )?;
+        if let Some(m) = self.edge_margin_px {
+            writeln!(f, "closest to edge:  {m:.1} px (the tracked payload's centre)")?;
+        }
         match self.tracking_error_px {
             Some(e) => {
                 writeln!(
