@@ -19,8 +19,8 @@ use shared_types::{
 
 /// How close to the image's edge the payload's centre may come (px): half the explorer's
 /// steering margin (`[explorer] margin_px` = 120). The swing of the string and a tick of
-/// latency carry it past the steering margin: to 88 and 87 px from the edge in the two flights
-/// measured when this was written (the test prints the spans).
+/// latency carry it past the steering margin: to 82–89 px from the edge in the flights of
+/// `results/explore.md` (`scripts/explore.sh`; this test prints its spans).
 const KEEP_IN_PX: f32 = 60.0;
 
 /// Flies the mission for `seconds` under launch.sh, its log labelled `label`; the log.

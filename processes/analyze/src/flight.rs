@@ -564,7 +564,10 @@ impl fmt::Display for FlightSummary {
             self.ticks, self.untracked
         )?;
         if let Some(m) = self.edge_margin_px {
-            writeln!(f, "closest to edge:  {m:.1} px (the tracked payload's centre)")?;
+            writeln!(
+                f,
+                "closest to edge:  {m:.1} px (the tracked payload's centre)"
+            )?;
         }
         match self.tracking_error_px {
             Some(e) => {
