@@ -556,6 +556,47 @@ fn edge_margin_px(flight: &Flight) -> Option<f64> {
         .reduce(f64::min)
 }
 
+impl FlightSummary {
+    /// The tracking error's lines: over the path, per quarter, lap and task phase.
+    fn write_tracking(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Figures in px, "-" where there is none.
+        let list = |v: &[Option<f64>]| {
+            let each: Vec<String> = v
+                .iter()
+                .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
+                .collect();
+            each.join(" / ")
+        };
+        match self.tracking_error_px {
+            Some(e) => {
+                writeln!(
+                    f,
+                    "tracking error:   {e:.1} px mean over {} ticks on the path",
+                    self.tracked_on_path
+                )?;
+                writeln!(f, "per quarter:      {} px", list(&self.segment_error_px))?;
+                if self.lap_error_px.len() > 1 {
+                    writeln!(
+                        f,
+                        "per lap:          {} px ({} completed)",
+                        list(&self.lap_error_px),
+                        self.laps_completed
+                    )?;
+                }
+                if self.phase_error_px.len() > 1 {
+                    writeln!(f, "per task phase:   {} px", list(&self.phase_error_px))?;
+                }
+                Ok(())
+            }
+            None if self.failures.contains(&Failure::NeverStarted) => writeln!(
+                f,
+                "tracking error:   - (the first waypoint was never reached)"
+            ),
+            None => writeln!(f, "tracking error:   - (no path was flown)"),
+        }
+    }
+}
+
 impl fmt::Display for FlightSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
@@ -569,47 +610,7 @@ impl fmt::Display for FlightSummary {
                 "closest to edge:  {m:.1} px (the tracked payload's centre)"
             )?;
         }
-        match self.tracking_error_px {
-            Some(e) => {
-                writeln!(
-                    f,
-                    "tracking error:   {e:.1} px mean over {} ticks on the path",
-                    self.tracked_on_path
-                )?;
-                let segs: Vec<String> = self
-                    .segment_error_px
-                    .iter()
-                    .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
-                    .collect();
-                writeln!(f, "per quarter:      {} px", segs.join(" / "))?;
-                if self.lap_error_px.len() > 1 {
-                    let laps: Vec<String> = self
-                        .lap_error_px
-                        .iter()
-                        .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
-                        .collect();
-                    writeln!(
-                        f,
-                        "per lap:          {} px ({} completed)",
-                        laps.join(" / "),
-                        self.laps_completed
-                    )?;
-                }
-                if self.phase_error_px.len() > 1 {
-                    let each: Vec<String> = self
-                        .phase_error_px
-                        .iter()
-                        .map(|s| s.map_or("-".to_owned(), |e| format!("{e:.1}")))
-                        .collect();
-                    writeln!(f, "per task phase:   {} px", each.join(" / "))?;
-                }
-            }
-            None if self.failures.contains(&Failure::NeverStarted) => writeln!(
-                f,
-                "tracking error:   - (the first waypoint was never reached)"
-            )?,
-            None => writeln!(f, "tracking error:   - (no path was flown)")?,
-        }
+        self.write_tracking(f)?;
         if self.failures.is_empty() {
             writeln!(f, "failures:         none")?;
         } else {
