@@ -70,13 +70,18 @@ pub fn check_camera(
                 Check::fail(TRACK, "not checked: no camera"),
             ]
         }
-        Ok(OpenedSource::Shm) => match runtime::Bus::open(bus, "preflight.camera") {
-            Ok(bus) => watch_shared(&bus, &mut observer, track_ns, cfg),
-            Err(e) => Err(format!(
-                "opening the bus {:?} for its frames: {e}",
-                bus.prefix
-            )),
-        },
+        Ok(OpenedSource::Shm) => {
+            let watched = match runtime::Bus::open(bus, "preflight.camera") {
+                Ok(node) => watch_shared(&node, &mut observer, track_ns, cfg),
+                Err(e) => Err(format!(
+                    "opening the bus {:?} for its frames: {e}",
+                    bus.prefix
+                )),
+            };
+            // Last on the bus (no simulator there), it closes the domain its node opened.
+            let _ = runtime::close_domain(bus);
+            watched
+        }
         Ok(OpenedSource::Live(mut src) | OpenedSource::Recording(mut src)) => {
             watch_source(src.as_mut(), &mut observer, track_ns, cfg)
         }

@@ -239,4 +239,6 @@ fn the_rig_on_its_stand_passes_and_each_fault_fails_its_own_item() {
         "{text}"
     );
     assert!(text.contains("NOT ready"), "{text}");
+    // The stand closed the domain as it stopped; preflight's runs left nothing either.
+    assert_eq!(harness::leftovers(domain.prefix()), Vec::<PathBuf>::new());
 }

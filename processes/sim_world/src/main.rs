@@ -35,7 +35,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     runtime::process_main(|| -> anyhow::Result<ExitCode> {
-        let (mission, _) = cli.process.load()?;
+        let (mission, bus_cfg) = cli.process.load()?;
         let mut cfg = config::SimWorldConfig::from_mission(&mission)?;
         if let Some(d) = cli.duration_s {
             cfg.duration_s = d;
@@ -74,6 +74,17 @@ fn main() -> ExitCode {
             cfg.stand = true;
         }
         let ctx = cli.process.start("sim_world")?;
-        run::run(&cfg, &ctx)
+        let code = run::run(&cfg, &ctx)?;
+        if cfg.stand {
+            // The stand runs without a run's logger, which would close the domain last:
+            // close it here, so a rehearsal leaves nothing behind (not while a preflight
+            // still has it open).
+            drop(ctx);
+            runtime::log_forward::stop_forwarding();
+            if let Ok(runtime::DomainClose::InUse(alive)) = runtime::close_domain(&bus_cfg) {
+                tracing::info!(?alive, "other processes still on the bus; domain left open");
+            }
+        }
+        Ok(code)
     })
 }
