@@ -51,4 +51,11 @@ impl PayloadObservation {
     pub fn is_tracked(&self) -> bool {
         matches!(self.track(), Some(TrackState::Stable | TrackState::Held))
     }
+
+    /// Whether it is a picture of `now_ns` for a real-time tick: stamped at most one control
+    /// period (`period_ns`) before (a 30 Hz camera's newest frame is tens of ms old; a dead
+    /// camera's is older within two ticks).
+    pub fn is_fresh_at(&self, now_ns: u64, period_ns: u64) -> bool {
+        now_ns.saturating_sub(self.header.stamp_ns) <= period_ns
+    }
 }

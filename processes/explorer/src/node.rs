@@ -133,9 +133,7 @@ impl Node for ExplorerNode {
         // Fresh: the tick's own (lockstep), or at most a period old (real time).
         let fresh = match tick.clock {
             ClockMode::Lockstep => inputs.observation,
-            ClockMode::Realtime => self
-                .newest
-                .filter(|o| now_ns.saturating_sub(o.header.stamp_ns) <= period_ns),
+            ClockMode::Realtime => self.newest.filter(|o| o.is_fresh_at(now_ns, period_ns)),
         };
         if self.newest.is_some() && fresh.is_none() {
             self.unusable += 1;

@@ -153,9 +153,7 @@ impl PlannerNode {
         // 30 Hz camera's newest frame is tens of ms old; a dead one makes the drone hover
         // within two periods (age limit, then the next tick). (One from the future never
         // gets here: the driver refuses it.)
-        let fresh = self
-            .newest
-            .filter(|o| start_ns.saturating_sub(o.header.stamp_ns) <= period_ns);
+        let fresh = self.newest.filter(|o| o.is_fresh_at(start_ns, period_ns));
         if self.newest.is_some() && fresh.is_none() {
             self.unusable += 1;
         }

@@ -126,7 +126,7 @@ impl Node for TeleopNode {
             .unwrap_or_else(|| self.sticks.command(now_ns));
         let (obs_step, obs_frame_seq) = self
             .newest
-            .filter(|o| now_ns.saturating_sub(o.header.stamp_ns) <= period_ns)
+            .filter(|o| o.is_fresh_at(now_ns, period_ns))
             .map_or((tick.k, NO_FRAME), |o| (o.header.step, o.frame_seq));
         let mut command = VelocityCommand {
             vx: c[0],
