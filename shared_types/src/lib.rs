@@ -18,6 +18,7 @@ mod wire_enum;
 #[macro_use]
 mod wire_struct;
 
+mod clock_sync;
 mod command;
 mod field;
 mod frame;
@@ -34,6 +35,7 @@ mod telemetry;
 mod text;
 pub mod topics;
 
+pub use clock_sync::{ClockOffset, ClockProbe, ClockReply};
 pub use command::{CommandSource, VelocityCommand, NO_FRAME};
 pub use field::{write_json_schema, write_json_string, FieldDesc, FieldType, Scalar, WireField};
 pub use frame::{FrameHeader, PixelFormat, CAMERA_FRAMES, FRAME_BUFFER, MAX_FRAME_BYTES};

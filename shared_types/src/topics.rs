@@ -5,8 +5,9 @@ use core::marker::PhantomData;
 use core::time::Duration;
 
 use crate::{
-    DroneTelemetry, Health, LatentEstimate, LogLine, PayloadObservation, PlanDiagnostics,
-    QuadcopterSample, SimGroundTruth, TaskEvent, VelocityCommand, Waypoints, WireMessage,
+    ClockOffset, ClockProbe, ClockReply, DroneTelemetry, Health, LatentEstimate, LogLine,
+    PayloadObservation, PlanDiagnostics, QuadcopterSample, SimGroundTruth, TaskEvent,
+    VelocityCommand, Waypoints, WireMessage,
 };
 
 /// Largest receive buffer any subscriber may ask for (the logger asks for all of it).
@@ -116,9 +117,33 @@ topic_table! {
     SIM_QUADCOPTER: QuadcopterSample = ("latent_flight/sim_quadcopter", 20.0, 0, 0);
     /// Every process's log lines (sporadic), as they are written to its stderr.
     LOG_LINE: LogLine = ("latent_flight/log", 0.0, 0, 0);
+    /// Clock probes from a host that follows the run's clock over the tunnel (2 Hz).
+    CLOCK_PROBE: ClockProbe = ("latent_flight/clock_probe", 2.0, 0, 0);
+    /// The leading host's replies to the probes.
+    CLOCK_REPLY: ClockReply = ("latent_flight/clock_reply", 2.0, 0, 0);
+    /// A following host's estimate of the leader's clock (its own bus only); a process that
+    /// starts late gets the latest.
+    CLOCK_OFFSET: ClockOffset = ("latent_flight/clock_offset", 2.0, 0, 1);
 }
 
 /// The topic with this service name, if any.
 pub fn topic_by_name(name: &str) -> Option<&'static TopicInfo> {
     ALL_TOPICS.iter().find(|t| t.name == name)
+}
+
+/// The namespace every service name starts with.
+pub const NAMESPACE: &str = "latent_flight/";
+
+/// The topic with this name, with or without the [`NAMESPACE`] (mission files name topics
+/// without it: `velocity_command`).
+pub fn topic_by_short_name(name: &str) -> Option<&'static TopicInfo> {
+    let short = name.strip_prefix(NAMESPACE).unwrap_or(name);
+    ALL_TOPICS.iter().find(|t| t.short_name() == short)
+}
+
+impl TopicInfo {
+    /// The service name without the [`NAMESPACE`].
+    pub fn short_name(&self) -> &'static str {
+        self.name.strip_prefix(NAMESPACE).unwrap_or(self.name)
+    }
 }

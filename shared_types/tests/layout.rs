@@ -19,6 +19,9 @@ fn expected_layout<T: WireMessage>() -> (usize, usize) {
         "latent_flight::SimGroundTruth::v3" => (152, 8),
         "latent_flight::QuadcopterSample::v1" => (104, 8),
         "latent_flight::LogLine::v1" => (392, 8),
+        "latent_flight::ClockProbe::v1" => (40, 8),
+        "latent_flight::ClockReply::v1" => (64, 8),
+        "latent_flight::ClockOffset::v1" => (56, 8),
         other => panic!("no expected layout for {other}"),
     }
 }
@@ -91,7 +94,7 @@ fn every_topic_type_has_a_fixed_padding_free_self_described_layout() {
     let mut check = LayoutCheck { checked: 0 };
     visit_topics(&mut check);
     assert_eq!(check.checked, ALL_TOPICS.len());
-    assert_eq!(ALL_TOPICS.len(), 11);
+    assert_eq!(ALL_TOPICS.len(), 14);
 }
 
 #[test]

@@ -213,6 +213,15 @@ pub fn free_udp_port() -> Result<u16, HarnessError> {
         .map_err(|e| HarnessError(format!("finding a free UDP port: {e}")))
 }
 
+/// A loopback TCP port that was free a moment ago (bound, read, released), for a test's own
+/// tunnel.
+pub fn free_tcp_port() -> Result<u16, HarnessError> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| HarnessError(format!("finding a free TCP port: {e}")))
+}
+
 /// A directory removed with everything in it when dropped (kept, and its path printed,
 /// when `LFT_KEEP_TEST_DIRS` is set: a failed run's logs and process output to read).
 #[derive(Debug)]

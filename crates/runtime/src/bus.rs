@@ -183,7 +183,7 @@ fn remove_prefixed(dir: &std::path::Path, prefix: &[u8]) -> bool {
     any
 }
 
-fn iceoryx2_config(cfg: &BusConfig) -> Result<Config, BusError> {
+pub(crate) fn iceoryx2_config(cfg: &BusConfig) -> Result<Config, BusError> {
     let mut config = match &cfg.iceoryx2_config {
         Some(path) => {
             let file = FilePath::new(path.as_os_str().as_encoded_bytes()).map_err(|e| {

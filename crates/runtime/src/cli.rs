@@ -61,11 +61,26 @@ pub enum StartError {
     /// The bus could not be opened.
     #[error(transparent)]
     Bus(#[from] crate::error::BusError),
+    /// The run's clock could not be followed from the other host.
+    #[error(transparent)]
+    Follow(#[from] crate::clock_follow::FollowError),
 }
 
 impl ProcessArgs {
-    /// Loads the mission, installs the SIGINT/SIGTERM handler and opens the node `name`.
+    /// Loads the mission, installs the SIGINT/SIGTERM handler and opens the node `name`; on a
+    /// host that follows another's clock (`[clock] reference = "tunnel"`), returns once the
+    /// process runs on it.
     pub fn start(&self, name: &str) -> Result<ProcessContext, StartError> {
+        self.start_with(name, true)
+    }
+
+    /// As [`ProcessArgs::start`], on this host's own clock whatever the mission says: the
+    /// tunnel's, which measures the other host's clock for the rest.
+    pub fn start_on_host_clock(&self, name: &str) -> Result<ProcessContext, StartError> {
+        self.start_with(name, false)
+    }
+
+    fn start_with(&self, name: &str, may_follow: bool) -> Result<ProcessContext, StartError> {
         let (mission, bus_cfg) = self.load()?;
         let mut clock = mission.clock()?;
         if let Some(mode) = self.clock {
@@ -81,6 +96,11 @@ impl ProcessArgs {
             Ok(dead) if !dead.is_empty() => tracing::warn!(?dead, "cleaned up dead nodes"),
             Ok(_) => {}
             Err(e) => tracing::warn!("looking for dead nodes: {e}"),
+        }
+        // A host that follows another's clock acts on no clock before it has the other's.
+        if may_follow && clock.follows_tunnel() {
+            let timeout = std::time::Duration::from_secs_f64(clock.follow_timeout_s);
+            crate::clock_follow::start_following(&bus_cfg, name, Some(timeout))?;
         }
         // The process's log lines go into the flight log too; without them it still flies.
         if let Err(e) =
@@ -110,5 +130,6 @@ pub fn process_main<E: std::fmt::Display>(
         std::process::ExitCode::FAILURE
     });
     crate::log_forward::stop_forwarding();
+    crate::clock_follow::stop_following();
     code
 }

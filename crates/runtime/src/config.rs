@@ -79,6 +79,21 @@ pub enum ClockMode {
     Lockstep,
 }
 
+/// Whose CLOCK_MONOTONIC a host's processes run on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClockReference {
+    /// This host's own: the only host of a run, or the one that leads (the drone side).
+    #[default]
+    Host,
+    /// The leading host's, as this host's tunnel measures it (a base station): every process
+    /// waits for the first measurement before it starts (`follow_timeout_s`).
+    Tunnel,
+}
+
+/// How long a process on a following host waits for the tunnel's first clock measurement.
+pub const DEFAULT_FOLLOW_TIMEOUT_S: f64 = 15.0;
+
 /// The control period unless `[clock] period_s` says otherwise (the Tello's 0.25 s).
 pub const DEFAULT_PERIOD_S: f64 = shared_types::CONTROL_PERIOD_NS as f64 * 1e-9;
 /// How long lockstep waits for an awaited message unless `[clock]` says otherwise.
@@ -98,12 +113,24 @@ pub struct ClockConfig {
     /// deadline.
     #[serde_inline_default(DEFAULT_LOCKSTEP_TIMEOUT_S)]
     pub lockstep_timeout_s: f64,
+    /// Whose clock this host's processes run on (real time only).
+    #[serde(default)]
+    pub reference: ClockReference,
+    /// Following: how long to wait for the first clock measurement.
+    #[serde_inline_default(DEFAULT_FOLLOW_TIMEOUT_S)]
+    pub follow_timeout_s: f64,
 }
 
 impl ClockConfig {
     /// The control period in nanoseconds (at least 1).
     pub fn period_ns(&self) -> u64 {
         ((self.period_s * 1e9) as u64).max(1)
+    }
+
+    /// Whether this host's processes follow the leading host's clock through the tunnel
+    /// (only in real time: lockstep runs on the simulator's clock).
+    pub fn follows_tunnel(&self) -> bool {
+        self.reference == ClockReference::Tunnel && self.mode == ClockMode::Realtime
     }
 }
 
@@ -113,6 +140,8 @@ impl Default for ClockConfig {
             mode: ClockMode::Realtime,
             period_s: DEFAULT_PERIOD_S,
             lockstep_timeout_s: DEFAULT_LOCKSTEP_TIMEOUT_S,
+            reference: ClockReference::Host,
+            follow_timeout_s: DEFAULT_FOLLOW_TIMEOUT_S,
         }
     }
 }
@@ -364,6 +393,12 @@ impl MissionFile {
         if !(clock.lockstep_timeout_s > 0.0 && clock.lockstep_timeout_s.is_finite()) {
             return Err(self.invalid(
                 "clock.lockstep_timeout_s",
+                "must be a positive number of seconds",
+            ));
+        }
+        if !(clock.follow_timeout_s > 0.0 && clock.follow_timeout_s.is_finite()) {
+            return Err(self.invalid(
+                "clock.follow_timeout_s",
                 "must be a positive number of seconds",
             ));
         }

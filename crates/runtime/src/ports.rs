@@ -59,3 +59,26 @@ pub(crate) fn event_service(
             source: ipc(e),
         })
 }
+
+/// Makes the settings every topic's services are opened with the defaults of `config`: the
+/// settings a link (the tunnel) creates the mirror of another host's service with, so that
+/// this host's processes open the mirror as they would have created it. The history is the
+/// largest any topic has (a service may offer more history than a subscriber asks for).
+pub(crate) fn topic_defaults(config: &mut iceoryx2::config::Config) {
+    let history = shared_types::topics::ALL_TOPICS
+        .iter()
+        .map(|t| t.history)
+        .max()
+        .unwrap_or(0);
+    let ps = &mut config.defaults.publish_subscribe;
+    ps.enable_safe_overflow = true;
+    ps.subscriber_max_buffer_size = MAX_SUBSCRIBER_BUFFER;
+    ps.publisher_history_size = history;
+    ps.max_publishers = MAX_PUBLISHERS;
+    ps.max_subscribers = MAX_SUBSCRIBERS;
+    ps.max_nodes = MAX_NODES;
+    let ev = &mut config.defaults.event;
+    ev.max_notifiers = MAX_PUBLISHERS;
+    ev.max_listeners = MAX_SUBSCRIBERS;
+    ev.max_nodes = MAX_NODES;
+}

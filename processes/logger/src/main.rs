@@ -64,6 +64,11 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     if let Err(e) = runtime::log_forward::start_forwarding(&bus_cfg, "logger", now) {
         tracing::warn!("log lines stay on stderr only: {e}");
     }
+    // On a host that follows the run's clock, its wall clock is the leader's once the tunnel
+    // (started after the logger) has measured it, so that both hosts' logs line up.
+    if mission.clock()?.follows_tunnel() {
+        runtime::clock_follow::start_following(&bus_cfg, "logger", None)?;
+    }
     let output = match &cli.output {
         Some(p) => p.clone(),
         None => cfg.dir.join(format!(
@@ -77,6 +82,7 @@ fn start(cli: &Cli) -> anyhow::Result<ExitCode> {
     drop(bus);
     // Its forwarding node closes first (what it says from here on goes to stderr only).
     runtime::log_forward::stop_forwarding();
+    runtime::clock_follow::stop_following();
     // The logger is the last process of a run to stop: leave no iceoryx2 file behind.
     match runtime::close_domain(&bus_cfg) {
         Ok(runtime::DomainClose::Closed { .. }) => {}

@@ -1,0 +1,56 @@
+//! What a link to another host (the tunnel process) needs of the bus: the iceoryx2 config
+//! its own node and the mirrors it creates use, and a wake-up on a topic without reading it.
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::*;
+use shared_types::TopicInfo;
+
+use crate::bus::{iceoryx2_config, Bus, BusConfig};
+use crate::error::{ipc, BusError};
+use crate::event_loop::Listener;
+
+/// The iceoryx2 config of `cfg`'s bus with the topics' settings as its defaults (the mirrors
+/// of the other host's services are created with those).
+pub fn link_config(cfg: &BusConfig) -> Result<Config, BusError> {
+    let mut config = iceoryx2_config(cfg)?;
+    crate::ports::topic_defaults(&mut config);
+    Ok(config)
+}
+
+/// A node for the link itself on `config`, named `name`, iceoryx2's signal handling off (as
+/// every node of ours, see [`Bus::open`]). A node of its own: the link relays no sample its
+/// own node sent, so the process's ports (the clock handshake's) are on another.
+pub fn link_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, BusError> {
+    let node_name = NodeName::new(name).map_err(|_| BusError::InvalidNodeName {
+        name: name.to_owned(),
+    })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| BusError::Node {
+            name: name.to_owned(),
+            source: ipc(e),
+        })
+}
+
+impl Bus {
+    /// A listener woken whenever a message is sent on `topic`, which reads none (the link
+    /// wakes on what leaves the host, which its bridge reads).
+    pub fn topic_listener(&self, topic: &'static TopicInfo) -> Result<Listener, BusError> {
+        let service_name = ServiceName::new(topic.name).map_err(|e| BusError::Service {
+            topic: topic.name,
+            source: ipc(e),
+        })?;
+        let events = crate::ports::event_service(self, &service_name, topic.name)?;
+        events
+            .listener_builder()
+            .create()
+            .map_err(|e| BusError::Port {
+                topic: topic.name,
+                port: "listener",
+                source: ipc(e),
+            })
+    }
+}
