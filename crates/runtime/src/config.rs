@@ -16,6 +16,9 @@ use crate::bus::BusConfig;
 /// ([`MissionFile::check_sections`]).
 pub const RUN_SECTIONS: &[&str] = &["bus", "clock", "dataset", "launch", "model", "preflight"];
 
+/// How many missions deep `extends` may go.
+const MAX_EXTENDS: usize = 4;
+
 /// Loading or validating configuration failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -279,13 +282,54 @@ impl MissionFile {
         Self::parse(path, text)
     }
 
-    /// Parses `text` as if read from `path`.
+    /// Parses `text` as if read from `path`. A file whose top-level `extends` names another
+    /// mission of its directory is that mission with this file merged over it (tables key
+    /// by key): the two hosts of a split run each take the rig's mission and change only
+    /// what differs. Its text is then the merged mission, which the log records whole.
     pub fn parse(path: PathBuf, text: String) -> Result<Self, ConfigError> {
-        let table: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Syntax {
+        Self::parse_extending(path, text, 0)
+    }
+
+    fn parse_extending(path: PathBuf, text: String, depth: usize) -> Result<Self, ConfigError> {
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Syntax {
             path: path.clone(),
             message: e.to_string().trim_end().to_owned(),
         })?;
-        Ok(Self { path, text, table })
+        let Some(base) = table.remove("extends") else {
+            return Ok(Self { path, text, table });
+        };
+        let invalid = |message: &str| ConfigError::Invalid {
+            path: path.clone(),
+            key: "extends".into(),
+            message: message.into(),
+        };
+        let Some(name) = base
+            .as_str()
+            .filter(|n| Path::new(n).components().count() == 1)
+        else {
+            // The base's relative paths (logs, models) then mean the same in both files.
+            return Err(invalid("must name a mission file in the same directory"));
+        };
+        if depth >= MAX_EXTENDS {
+            return Err(invalid(
+                "missions extend each other in a loop (or too deep)",
+            ));
+        }
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(name);
+        let base_text =
+            std::fs::read_to_string(&base_path).map_err(|source| ConfigError::Read {
+                path: base_path.clone(),
+                source,
+            })?;
+        let mut merged = Self::parse_extending(base_path, base_text, depth + 1)?.table;
+        merge_toml(&mut merged, table);
+        let header = format!("# {} (extends {name}), merged\n", path.display());
+        let text = header + &toml::to_string(&merged).unwrap_or_default();
+        Ok(Self {
+            path,
+            text,
+            table: merged,
+        })
     }
 
     /// Rejects a top-level section that is neither a [`RUN_SECTIONS`] one nor named for one

@@ -276,3 +276,43 @@ fn mutated_mission_files_are_errors_naming_the_file_or_missions_never_panic() {
     }
     assert!(ok > 100 && refused > 100, "{ok} parsed, {refused} refused");
 }
+
+#[test]
+fn a_mission_that_extends_another_is_it_with_the_differences_merged_over() {
+    let dir = std::env::temp_dir().join(format!("lft_extends_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("rig.toml"), GOOD).unwrap();
+    let side = dir.join("side.toml");
+    std::fs::write(
+        &side,
+        "extends = \"rig.toml\"\n[clock]\nmode = \"realtime\"\nreference = \"tunnel\"\n",
+    )
+    .unwrap();
+    let m = MissionFile::load(&side).unwrap();
+    let clock = m.clock().unwrap();
+    assert_eq!(clock.mode, ClockMode::Realtime);
+    assert!(clock.follows_tunnel());
+    // The rest is the base's, its paths relative to the same directory.
+    assert_eq!(
+        m.bus().unwrap().iceoryx2_config,
+        Some(dir.join("iceoryx2.toml"))
+    );
+    // The text is the whole merged mission (a log records it; a replay reads it back).
+    let again = MissionFile::parse(side.clone(), m.text().to_owned()).unwrap();
+    assert_eq!(again.bus().unwrap(), m.bus().unwrap());
+    assert!(again.clock().unwrap().follows_tunnel());
+
+    for (text, says) in [
+        ("extends = \"../rig.toml\"\n", "same directory"),
+        ("extends = \"side.toml\"\n", "loop"),
+    ] {
+        std::fs::write(&side, text).unwrap();
+        let (path, key, message) = invalid_key(MissionFile::load(&side).unwrap_err());
+        assert_eq!((path, key.as_str()), (side.clone(), "extends"));
+        assert!(message.contains(says), "{message}");
+    }
+    std::fs::write(&side, "extends = \"gone.toml\"\n").unwrap();
+    let e = MissionFile::load(&side).unwrap_err().to_string();
+    assert!(e.contains("gone.toml") && e.contains("cannot read"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

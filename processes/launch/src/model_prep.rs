@@ -22,12 +22,20 @@ pub fn data_dir(model: &Path) -> PathBuf {
     models.parent().unwrap_or(models).join("data").join(stem)
 }
 
+/// The processes that load `[model]`.
+const MODEL_USERS: &[&str] = &["latent_estimator", "mpc_planner"];
+
 /// Makes sure the mission's model exists (training it if the mission allows); its path, or
 /// `None` for a mission without `[model]`. `bin_dir` holds `sim_world` and `train`.
 pub fn ensure_model(mission: &MissionFile, bin_dir: &Path) -> Result<Option<PathBuf>, LaunchError> {
     let Some(ModelConfig { path, missing }) = mission.model_if_any()? else {
         return Ok(None);
     };
+    // The drone side of a split run keeps the rig's `[model]` but runs neither user of it.
+    let processes = mission.launch()?.processes;
+    if !processes.iter().any(|p| MODEL_USERS.contains(&p.as_str())) {
+        return Ok(None);
+    }
     if path.exists() {
         return Ok(Some(path));
     }

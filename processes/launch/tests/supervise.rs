@@ -29,6 +29,16 @@ fn mission(dir: &Path, prefix: &str, probe_s: f64, launch: &str, extra: &str) ->
     path
 }
 
+/// `config` with the planner in its process list (a user of `[model]`).
+fn with_planner(config: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(config).unwrap().replace(
+        "processes = [\"logger\", \"bus_probe\"]",
+        "processes = [\"logger\", \"bus_probe\", \"mpc_planner\"]",
+    );
+    std::fs::write(config, text).unwrap();
+    config.to_path_buf()
+}
+
 fn request(config: &Path) -> RunRequest {
     RunRequest {
         config: config.to_path_buf(),
@@ -175,6 +185,12 @@ fn a_run_is_refused_before_it_starts_for_a_typo_a_missing_binary_or_a_required_m
         "",
         "[model]\npath = \"models/absent.safetensors\"\nmissing = \"require\"\n",
     );
+    // The drone side of a split run keeps the rig's [model] but runs nothing that loads it.
+    assert_eq!(
+        ensure_model(&MissionFile::load(&config).unwrap(), &bin_dir()).unwrap(),
+        None
+    );
+    let config = with_planner(&config);
     let e = ensure_model(&MissionFile::load(&config).unwrap(), &bin_dir()).unwrap_err();
     let text = e.to_string();
     assert!(
@@ -192,6 +208,7 @@ fn a_run_is_refused_before_it_starts_for_a_typo_a_missing_binary_or_a_required_m
         "",
         "[model]\npath = \"models/present.safetensors\"\n",
     );
+    let config = with_planner(&config);
     let found = ensure_model(&MissionFile::load(&config).unwrap(), &bin_dir()).unwrap();
     assert_eq!(found, Some(present));
     let config = mission(tmp.path(), "unused_", 1.0, "", "");

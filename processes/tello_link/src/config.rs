@@ -37,6 +37,10 @@ pub struct LinkConfig {
     /// Take off after the handshake (false: stay on the ground, stream nothing).
     #[serde_inline_default(true)]
     pub takeoff: bool,
+    /// Take off only once the pilot's first valid command arrives, not at once: a run split
+    /// across hosts (config/drone_side.toml), whose planner may come up after the drone side.
+    #[serde(default)]
+    pub wait_for_pilot: bool,
     /// Normalised command × scale = `rc` fraction, per axis (right, forward, up).
     #[serde_inline_default([1.0; 3])]
     pub rc_scale: [f32; 3],

@@ -99,6 +99,8 @@ enum Phase {
     Handshake { tries: u32 },
     /// In SDK mode, awaiting the first state packet (then the battery by asking).
     Battery { since: Instant, asked: u32 },
+    /// On the ground, ready, until the pilot's first command (`wait_for_pilot`).
+    AwaitPilot,
     /// `takeoff` sent `tries` times.
     TakingOff { tries: u32 },
     /// Commanding `rc`.
@@ -166,6 +168,12 @@ impl LinkMachine {
             hovering: true,
             counters: Counters::default(),
         }
+    }
+
+    /// Whether it waits on the ground for the pilot's first command (the shell passes the
+    /// command stream's velocity then too).
+    pub fn awaits_pilot(&self) -> bool {
+        self.phase == Phase::AwaitPilot
     }
 
     /// The flight's state.
@@ -272,6 +280,12 @@ impl LinkMachine {
                     self.send(read, self.reply_timeout(), actions);
                 }
             }
+            Phase::AwaitPilot if velocity.is_some() => {
+                tracing::info!("the pilot's first command: taking off");
+                self.phase = Phase::TakingOff { tries: 0 };
+                self.on_tick(now, None, ready, actions);
+                return;
+            }
             Phase::TakingOff { tries } => {
                 if ready {
                     self.phase = Phase::TakingOff { tries: tries + 1 };
@@ -285,7 +299,11 @@ impl LinkMachine {
                     self.send(Command::Land, self.reply_timeout(), actions);
                 }
             }
-            Phase::Handshake { .. } | Phase::Ground | Phase::FinalLanding { .. } | Phase::Done => {}
+            Phase::Handshake { .. }
+            | Phase::AwaitPilot
+            | Phase::Ground
+            | Phase::FinalLanding { .. }
+            | Phase::Done => {}
         }
         self.watch_state(now);
     }
@@ -540,6 +558,10 @@ impl LinkMachine {
                 );
                 self.exit(Err(e), actions);
             }
+            Some(_) if self.cfg.wait_for_pilot => {
+                tracing::info!("ready: taking off at the pilot's first command");
+                self.phase = Phase::AwaitPilot;
+            }
             Some(_) => self.phase = Phase::TakingOff { tries: 0 },
             None => self.exit(
                 Err("the drone did not report its battery: refusing to take off".into()),
@@ -558,7 +580,11 @@ impl LinkMachine {
                 self.counters.landed.get_or_insert("shutdown");
                 self.final_land(actions);
             }
-            Phase::Begin | Phase::Handshake { .. } | Phase::Battery { .. } | Phase::Ground => {
+            Phase::Begin
+            | Phase::Handshake { .. }
+            | Phase::Battery { .. }
+            | Phase::AwaitPilot
+            | Phase::Ground => {
                 self.exit(Ok(()), actions);
             }
         }

@@ -115,8 +115,9 @@ pub fn run(cfg: &LinkConfig, start: Start, ctx: &ProcessContext) -> anyhow::Resu
             let _ = health.report(&mut stats, ProcessState::Stopping, 0);
             machine.step(now, Input::Shutdown, &mut actions);
         }
-        // Only a flying drone has commands to follow (and deadlines to miss).
-        let velocity = if machine.flight() == FlightState::Flying {
+        // Only a flying drone has commands to follow (and deadlines to miss), and one that
+        // waits for the pilot's first.
+        let velocity = if machine.flight() == FlightState::Flying || machine.awaits_pilot() {
             watchdog.current(now_ns)
         } else {
             None

@@ -322,3 +322,22 @@ fn shutdown_in_flight_lands_with_redundant_lands_and_gives_up_after_three_waits(
     assert_eq!(exit(&a), Some(&Ok(())));
     assert!(!sends(&a, Command::Land));
 }
+
+#[test]
+fn waiting_for_the_pilot_it_takes_off_at_its_first_command_and_not_before() {
+    let mut s = Script::new(config("wait_for_pilot = true"), Start::Mission);
+    s.up_to_ground(90);
+    // Ready, no command: it stays on the ground, however long (no land either).
+    for _ in 0..40 {
+        let a = s.at(0.5).tick(None);
+        assert!(
+            !sends(&a, Command::Takeoff) && !sends(&a, Command::Land),
+            "{a:?}"
+        );
+    }
+    assert_eq!(s.m.flight(), FlightState::Landed);
+    let a = s.at(0.1).tick(Some([0.2, 0.0, 0.0]));
+    assert!(sends(&a, Command::Takeoff), "{a:?}");
+    s.at(3.0).answer(Command::Takeoff, Reply::Ok);
+    assert_eq!(s.m.flight(), FlightState::Flying);
+}

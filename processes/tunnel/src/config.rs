@@ -25,9 +25,16 @@ pub struct TunnelConfig {
     pub send: Vec<String>,
     /// Topics this host takes from the other side.
     pub receive: Vec<String>,
-    /// How often the tunnel looks for services appearing and going, on both sides.
+    /// How often the tunnel looks for services appearing and going, on both sides, for
+    /// `settle_s` after its start and after the other side came or went...
     #[serde_inline_default(0.1)]
     pub discovery_period_s: f64,
+    /// ...and how often after that (a look holds up the samples behind it).
+    #[serde_inline_default(2.0)]
+    pub settled_discovery_period_s: f64,
+    /// How long things take to settle.
+    #[serde_inline_default(10.0)]
+    pub settle_s: f64,
     /// How often a following host probes the leader's clock.
     #[serde_inline_default(0.5)]
     pub probe_period_s: f64,
@@ -101,6 +108,11 @@ impl TunnelConfig {
         }
         for (key, v) in [
             ("discovery_period_s", self.discovery_period_s),
+            (
+                "settled_discovery_period_s",
+                self.settled_discovery_period_s,
+            ),
+            ("settle_s", self.settle_s),
             ("probe_period_s", self.probe_period_s),
             ("peer_silent_s", self.peer_silent_s),
         ] {
@@ -150,6 +162,8 @@ mod tests {
             send: send.iter().map(|s| s.to_string()).collect(),
             receive: receive.iter().map(|s| s.to_string()).collect(),
             discovery_period_s: 0.1,
+            settled_discovery_period_s: 2.0,
+            settle_s: 10.0,
             probe_period_s: 0.5,
             peer_silent_s: 1.5,
             zenoh_config: None,

@@ -10,6 +10,7 @@
 pub mod clock_role;
 pub mod clock_sync;
 pub mod config;
+pub mod discovery;
 pub mod peer;
 pub mod run;
 pub mod zenoh_config;

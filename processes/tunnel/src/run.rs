@@ -1,7 +1,7 @@
 //! The tunnel's loop: one thread, woken by the other side's data (the carrier is reactive),
 //! by what this host sends (a listener on each outgoing topic) and by the clock handshake;
 //! every wake moves what is pending both ways at once, so no message waits for a poll.
-//! Discovery (services appearing and going on either side) and probes run on an interval.
+//! Probes, and discovery (services appearing and going on either side), run on an interval.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -15,8 +15,9 @@ use runtime::event_loop::SHUTDOWN_POLL;
 use runtime::{host_monotonic_ns, BusConfig, HealthReporter, LoopStats, ProcessContext};
 use shared_types::ProcessState;
 
-use crate::clock_role::ClockRole;
+use crate::clock_role::{ClockRole, Inbound};
 use crate::config::{Crossing, TunnelConfig};
+use crate::discovery::Discovery;
 use crate::peer::{Peer, PeerChange, PeerWatch};
 
 /// The link over Zenoh.
@@ -63,6 +64,84 @@ fn say(change: PeerChange, cfg: &TunnelConfig) {
     }
 }
 
+/// What the loop turns: the link and the state around it.
+struct Turns<'a> {
+    cfg: &'a TunnelConfig,
+    link: ZenohLink,
+    clock: ClockRole,
+    peer: PeerWatch,
+    discovery: Discovery,
+    health: HealthReporter,
+    stats: LoopStats,
+}
+
+impl Turns<'_> {
+    /// One wake: what is pending moves both ways, the handshake answers, and on a tick the
+    /// probes and (when due) discovery run.
+    fn turn(&mut self, inbound: &Inbound, ticked: bool) -> anyhow::Result<()> {
+        let started = Instant::now();
+        // In first (a probe, a reply), then the handshake's answer out with the rest.
+        propagate(&mut self.link);
+        let heard = self.clock.receive(inbound)?;
+        let now = host_monotonic_ns();
+        if heard.messages > 0 {
+            if let Some(change) = self.peer.heard(now) {
+                self.changed(change, now);
+            }
+        }
+        if ticked {
+            self.clock.tick()?;
+            if let Some(change) = self.peer.poll(now) {
+                self.changed(change, now);
+            }
+        }
+        propagate(&mut self.link);
+        // Timed apart from discovery: the loop's time is what a sample waits.
+        self.stats.record(started.elapsed());
+        if ticked && self.discovery.due(now) {
+            let t = Instant::now();
+            if let Err(e) = self.link.discover() {
+                tracing::warn!("discovery: {e}");
+            }
+            self.discovery.ran(now, t.elapsed().as_nanos() as u64);
+        }
+        let state = if self.peer.state() == Peer::Present {
+            ProcessState::Running
+        } else {
+            ProcessState::Degraded
+        };
+        self.health.maybe_report(&mut self.stats, state, 0)?;
+        Ok(())
+    }
+
+    fn changed(&mut self, change: PeerChange, now: u64) {
+        say(change, self.cfg);
+        if !matches!(change, PeerChange::Missing { .. }) {
+            // Its services are new, or gone: look for them now.
+            self.discovery.hurry(now);
+        }
+    }
+
+    fn finish(&mut self) -> anyhow::Result<()> {
+        self.health
+            .report(&mut self.stats, ProcessState::Stopping, 0)?;
+        if let Some(o) = self.clock.estimate() {
+            tracing::info!(
+                offset_s = o.offset_ns as f64 * 1e-9,
+                rtt_ms = o.rtt_ns as f64 * 1e-6,
+                exchanges = o.exchanges,
+                "the other side's clock, last estimate"
+            );
+        }
+        tracing::info!(
+            looks = self.discovery.runs,
+            longest_ms = self.discovery.max_ns as f64 * 1e-6,
+            "discovery"
+        );
+        Ok(())
+    }
+}
+
 /// Runs until shutdown.
 pub fn run(
     cfg: &TunnelConfig,
@@ -79,14 +158,26 @@ pub fn run(
         .iter()
         .map(|t| ctx.bus.topic_listener(t))
         .collect::<Result<Vec<_>, _>>()?;
-    let (mut clock, inbound) = ClockRole::open(&ctx.bus, follows, secs_ns(cfg.probe_period_s))?;
-    let mut health = HealthReporter::new(&ctx.bus, "tunnel")?;
-    let mut stats = LoopStats::default();
-    let mut peer = PeerWatch::new(
-        host_monotonic_ns(),
-        secs_ns(cfg.peer_silent_s),
-        MISSING_AFTER.as_nanos() as u64,
-    );
+    let (clock, inbound) = ClockRole::open(&ctx.bus, follows, secs_ns(cfg.probe_period_s))?;
+    let now = host_monotonic_ns();
+    let mut turns = Turns {
+        cfg,
+        link,
+        clock,
+        peer: PeerWatch::new(
+            now,
+            secs_ns(cfg.peer_silent_s),
+            MISSING_AFTER.as_nanos() as u64,
+        ),
+        discovery: Discovery::new(
+            now,
+            secs_ns(cfg.discovery_period_s),
+            secs_ns(cfg.settled_discovery_period_s),
+            secs_ns(cfg.settle_s),
+        ),
+        health: HealthReporter::new(&ctx.bus, "tunnel")?,
+        stats: LoopStats::default(),
+    };
     tracing::info!(
         send = ?crossing.send.iter().map(|t| t.short_name()).collect::<Vec<_>>(),
         receive = ?crossing.receive.iter().map(|t| t.short_name()).collect::<Vec<_>>(),
@@ -109,9 +200,10 @@ pub fn run(
         .map(|l| waitset.attach_notification(l))
         .collect::<Result<Vec<_>, _>>()
         .context("attaching an outgoing topic")?;
+    let tick = Duration::from_secs_f64(cfg.discovery_period_s.min(cfg.probe_period_s));
     let interval = waitset
-        .attach_interval(Duration::from_secs_f64(cfg.discovery_period_s))
-        .context("attaching the discovery interval")?;
+        .attach_interval(tick)
+        .context("attaching the tunnel's interval")?;
 
     while !ctx.shutdown.requested() {
         let mut ticked = false;
@@ -124,47 +216,13 @@ pub fn run(
                 SHUTDOWN_POLL,
             )
             .context("waiting on the tunnel's wait set")?;
-        let started = Instant::now();
         let _ = wake.try_wait(|_| {});
         for l in &outgoing {
             let _ = l.try_wait(|_| {});
         }
-        // In first (a probe, a reply), then the handshake's answer out with the rest.
-        propagate(&mut link);
-        let heard = clock.receive(&inbound)?;
-        let now = host_monotonic_ns();
-        if heard.messages > 0 {
-            if let Some(change) = peer.heard(now) {
-                say(change, cfg);
-            }
-        }
-        if ticked {
-            if let Err(e) = link.discover() {
-                tracing::warn!("discovery: {e}");
-            }
-            clock.tick()?;
-            if let Some(change) = peer.poll(now) {
-                say(change, cfg);
-            }
-        }
-        propagate(&mut link);
-        stats.record(started.elapsed());
-        let state = if peer.state() == Peer::Present {
-            ProcessState::Running
-        } else {
-            ProcessState::Degraded
-        };
-        health.maybe_report(&mut stats, state, 0)?;
+        turns.turn(&inbound, ticked)?;
     }
-    health.report(&mut stats, ProcessState::Stopping, 0)?;
-    if let Some(o) = clock.estimate() {
-        tracing::info!(
-            offset_s = o.offset_ns as f64 * 1e-9,
-            rtt_ms = o.rtt_ns as f64 * 1e-6,
-            exchanges = o.exchanges,
-            "the other side's clock, last estimate"
-        );
-    }
+    turns.finish()?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -91,6 +91,8 @@ mod tests {
             send: vec![],
             receive: vec![],
             discovery_period_s: 0.1,
+            settled_discovery_period_s: 2.0,
+            settle_s: 10.0,
             probe_period_s: 0.5,
             peer_silent_s: 1.5,
             zenoh_config: None,

@@ -72,13 +72,23 @@ fn crossings(
         o.header.stamp_ns = monotonic_ns();
         obs_pub.send(o).unwrap();
         health_pub.send(Health::default()).unwrap();
-        assert!(
-            obs_sub.wait_wakeup(Duration::from_secs(1)).unwrap(),
-            "observation {step} lost"
-        );
-        obs_sub.consume_wakeups().unwrap();
-        // The sample crosses before the wake-up that tells of it.
-        let got = obs_sub.latest().unwrap().expect("woken with nothing");
+        // Woken for it (a wake-up may come before its sample: wait again, never poll).
+        let t = Instant::now();
+        let got = loop {
+            let woken = obs_sub.wait_wakeup(Duration::from_secs(1)).unwrap();
+            obs_sub.consume_wakeups().unwrap();
+            if let Some(m) = obs_sub.latest().unwrap() {
+                break m;
+            }
+            assert!(
+                woken,
+                "observation {step} came with no wake-up, or not at all"
+            );
+            assert!(
+                t.elapsed() < Duration::from_secs(1),
+                "observation {step} lost"
+            );
+        };
         assert_eq!(got.header.step, step);
         latencies_us.push((monotonic_ns() - o.header.stamp_ns) / 1000);
         std::thread::sleep(Duration::from_millis(20));
