@@ -23,10 +23,12 @@ pub mod pickup;
 pub mod pickup_report;
 pub mod runs_file;
 pub mod soak;
+pub mod split_run;
 pub mod sweep;
 pub mod sweep_report;
 pub mod table1;
 pub mod table1_report;
+pub mod two_hosts;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -13,7 +13,10 @@ pub use runtime::config::merge_toml as merge;
 /// absolute first.
 pub fn write_patched(base: &Path, patch: &str, out: &Path) -> Result<Vec<String>, HarnessError> {
     let name = base.display().to_string();
-    let text = std::fs::read_to_string(base).map_err(|e| HarnessError(format!("{name}: {e}")))?;
+    // Through the loader: a base that `extends` another is read merged.
+    let loaded =
+        runtime::config::MissionFile::load(base).map_err(|e| HarnessError(e.to_string()))?;
+    let text = loaded.text();
     let mut m: toml::Table = text
         .parse()
         .map_err(|e| HarnessError(format!("{name}: {e}")))?;

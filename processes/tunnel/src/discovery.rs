@@ -15,6 +15,8 @@ pub struct Discovery {
     pub runs: u64,
     /// The longest look, ns.
     pub max_ns: u64,
+    /// All looks, ns.
+    pub total_ns: u64,
 }
 
 impl Discovery {
@@ -28,6 +30,7 @@ impl Discovery {
             next_ns: now_ns,
             runs: 0,
             max_ns: 0,
+            total_ns: 0,
         }
     }
 
@@ -40,6 +43,7 @@ impl Discovery {
     pub fn ran(&mut self, now_ns: u64, took_ns: u64) {
         self.runs += 1;
         self.max_ns = self.max_ns.max(took_ns);
+        self.total_ns += took_ns;
         let period = if now_ns < self.fast_until_ns {
             self.fast_ns
         } else {

@@ -116,8 +116,8 @@ impl Turns<'_> {
 
     fn changed(&mut self, change: PeerChange, now: u64) {
         say(change, self.cfg);
-        if !matches!(change, PeerChange::Missing { .. }) {
-            // Its services are new, or gone: look for them now.
+        if change == PeerChange::Arrived {
+            // Its services may be new (a restarted side): look for them now.
             self.discovery.hurry(now);
         }
     }
@@ -136,6 +136,7 @@ impl Turns<'_> {
         tracing::info!(
             looks = self.discovery.runs,
             longest_ms = self.discovery.max_ns as f64 * 1e-6,
+            mean_ms = self.discovery.total_ns as f64 * 1e-6 / self.discovery.runs.max(1) as f64,
             "discovery"
         );
         Ok(())
