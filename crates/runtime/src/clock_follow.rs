@@ -6,8 +6,6 @@
 //! returns only once the first offset is set, or fails saying that the tunnel has not
 //! measured one (the other host is not reachable, or its tunnel is not up).
 
-use std::sync::Mutex;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 use crossbeam_channel::{bounded, Receiver, Sender};
@@ -16,6 +14,7 @@ use shared_types::ClockOffset;
 
 use crate::bus::{Bus, BusConfig};
 use crate::error::BusError;
+use crate::side_thread::SideSlot;
 
 /// The following node's name: the process's, and this.
 pub const NODE_SUFFIX: &str = ".clock";
@@ -42,15 +41,8 @@ pub enum FollowError {
     Thread(#[from] std::io::Error),
 }
 
-struct Follower {
-    stop: Sender<()>,
-    thread: JoinHandle<()>,
-}
-
-fn follower() -> &'static Mutex<Option<Follower>> {
-    static FOLLOWER: Mutex<Option<Follower>> = Mutex::new(None);
-    &FOLLOWER
-}
+/// The thread that follows the offset.
+static FOLLOWER: SideSlot = SideSlot::new();
 
 fn apply(o: &ClockOffset) {
     crate::clock::follow(o.offset_ns, o.wall_offset_ns);
@@ -64,35 +56,25 @@ pub fn start_following(
     process: &str,
     timeout: Option<Duration>,
 ) -> Result<(), FollowError> {
-    let mut slot = follower()
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if slot.is_some() {
+    let Some(slot) = FOLLOWER.vacant() else {
         return Ok(());
-    }
-    let (stop, stopped) = bounded(1);
+    };
     let (started, first) = bounded(1);
     let (cfg, node) = (cfg.clone(), format!("{process}{NODE_SUFFIX}"));
-    let thread = std::thread::Builder::new()
-        .name("clock-follow".into())
-        .spawn(move || follow_loop(&cfg, &node, timeout, &started, &stopped))?;
+    slot.spawn("clock-follow", move |stopped| {
+        follow_loop(&cfg, &node, timeout, &started, &stopped);
+    })?;
     let Some(limit) = timeout else {
-        *slot = Some(Follower { stop, thread });
         return Ok(());
     };
     let outcome = first.recv().unwrap_or(Err(FollowError::NoOffset {
         waited_s: limit.as_secs_f64(),
     }));
-    match outcome {
-        Ok(()) => {
-            *slot = Some(Follower { stop, thread });
-            Ok(())
-        }
-        Err(e) => {
-            let _ = thread.join();
-            Err(e)
-        }
+    if outcome.is_err() {
+        // Its thread has ended: let its node close.
+        FOLLOWER.stop();
     }
+    outcome
 }
 
 fn follow_loop(
@@ -143,12 +125,5 @@ fn follow_loop(
 /// Stops following (the offset last set stays); joins the thread, whose node closes. Called
 /// by [`crate::process_main`] as the process ends.
 pub fn stop_following() {
-    let taken = follower()
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .take();
-    if let Some(f) = taken {
-        let _ = f.stop.send(());
-        let _ = f.thread.join();
-    }
+    FOLLOWER.stop();
 }

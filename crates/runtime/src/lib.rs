@@ -43,6 +43,7 @@ pub mod replay;
 pub mod send_ledger;
 mod sequence;
 mod shutdown;
+mod side_thread;
 mod subscriber;
 mod tick_clock;
 

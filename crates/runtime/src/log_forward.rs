@@ -8,8 +8,7 @@
 //! line (stderr still has it), and logging never blocks the caller.
 
 use std::fmt::Write as _;
-use std::sync::{Mutex, OnceLock};
-use std::thread::JoinHandle;
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use crossbeam_channel::{bounded, select, Receiver, Sender};
@@ -19,6 +18,7 @@ use tracing::field::{Field, Visit};
 use tracing_subscriber::layer::Context;
 
 use crate::bus::{Bus, BusConfig};
+use crate::side_thread::SideSlot;
 
 /// Lines the queue holds: a process's start-up burst, and a second or so of a process that
 /// logs in a loop.
@@ -107,15 +107,7 @@ impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for BusLogLayer {
 }
 
 /// The thread that publishes the queued lines.
-struct Forwarder {
-    stop: Sender<()>,
-    thread: JoinHandle<()>,
-}
-
-fn forwarder() -> &'static Mutex<Option<Forwarder>> {
-    static FORWARDER: Mutex<Option<Forwarder>> = Mutex::new(None);
-    &FORWARDER
-}
+static FORWARDER: SideSlot = SideSlot::new();
 
 /// The forwarding node's name: the process's, and this.
 pub const NODE_SUFFIX: &str = ".log";
@@ -137,33 +129,25 @@ pub fn start_forwarding(
     process: &str,
     open_after: Duration,
 ) -> std::io::Result<()> {
-    let mut slot = forwarder()
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if slot.is_some() {
+    let Some(slot) = FORWARDER.vacant() else {
         return Ok(());
-    }
-    let (stop, stopped) = bounded(1);
+    };
     let (cfg, name) = (cfg.clone(), Text32::new(process));
     let node = format!("{process}{NODE_SUFFIX}");
-    let thread = std::thread::Builder::new()
-        .name("log-forward".into())
-        .spawn(move || {
-            let stopping = stopped.recv_timeout(open_after).is_ok();
-            let opened = Bus::open(&cfg, &node).and_then(|bus| {
-                // The forwarding nodes of killed predecessors (the process's own start
-                // leaves them to this thread).
-                let _ = bus.cleanup_dead_nodes();
-                let publisher = bus.publisher(LOG_LINE)?;
-                Ok((bus, publisher))
-            });
-            match opened {
-                Ok((_bus, mut publisher)) => publish(&mut publisher, name, &stopped, stopping),
-                Err(e) => tracing::warn!("log lines stay on stderr only: {e}"),
-            }
-        })?;
-    *slot = Some(Forwarder { stop, thread });
-    Ok(())
+    slot.spawn("log-forward", move |stopped| {
+        let stopping = stopped.recv_timeout(open_after).is_ok();
+        let opened = Bus::open(&cfg, &node).and_then(|bus| {
+            // The forwarding nodes of killed predecessors (the process's own start
+            // leaves them to this thread).
+            let _ = bus.cleanup_dead_nodes();
+            let publisher = bus.publisher(LOG_LINE)?;
+            Ok((bus, publisher))
+        });
+        match opened {
+            Ok((_bus, mut publisher)) => publish(&mut publisher, name, &stopped, stopping),
+            Err(e) => tracing::warn!("log lines stay on stderr only: {e}"),
+        }
+    })
 }
 
 /// Publishes lines as they come until `stop` (at once if `stopping`), then the rest; keeps
@@ -205,12 +189,5 @@ fn publish(
 /// Publishes what is still queued and stops the forwarding thread (its node closes). The
 /// end of [`crate::process_main`], after the process's last line.
 pub fn stop_forwarding() {
-    let taken = forwarder()
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .take();
-    if let Some(f) = taken {
-        let _ = f.stop.send(());
-        let _ = f.thread.join();
-    }
+    FORWARDER.stop();
 }

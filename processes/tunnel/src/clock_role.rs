@@ -117,7 +117,8 @@ impl ClockRole {
                     heard.messages += 1;
                 }
             }
-            _ => unreachable!("ClockRole::open pairs each role with its inbound"),
+            // ClockRole::open pairs each role with its own inbound; any other pair hears nothing.
+            _ => anyhow::bail!("the clock handshake's role and its inbound topic differ"),
         }
         Ok(heard)
     }

@@ -150,6 +150,23 @@ fn resolve(key: &str, names: &[String]) -> Result<Vec<&'static TopicInfo>, (Stri
     Ok(out)
 }
 
+/// A drone side's section listening on loopback, nothing named to cross (tests).
+#[cfg(test)]
+pub(crate) fn example() -> TunnelConfig {
+    TunnelConfig {
+        listen: vec!["tcp/127.0.0.1:7447".into()],
+        connect: vec![],
+        send: vec![],
+        receive: vec![],
+        discovery_period_s: 0.1,
+        settled_discovery_period_s: 2.0,
+        settle_s: 10.0,
+        probe_period_s: 0.5,
+        peer_silent_s: 1.5,
+        zenoh_config: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -157,16 +174,9 @@ mod tests {
 
     fn cfg(send: &[&str], receive: &[&str]) -> TunnelConfig {
         TunnelConfig {
-            listen: vec!["tcp/127.0.0.1:7447".into()],
-            connect: vec![],
             send: send.iter().map(|s| s.to_string()).collect(),
             receive: receive.iter().map(|s| s.to_string()).collect(),
-            discovery_period_s: 0.1,
-            settled_discovery_period_s: 2.0,
-            settle_s: 10.0,
-            probe_period_s: 0.5,
-            peer_silent_s: 1.5,
-            zenoh_config: None,
+            ..example()
         }
     }
 

@@ -88,14 +88,7 @@ mod tests {
         let cfg = TunnelConfig {
             listen: vec![],
             connect: vec!["tcp/10.0.0.1:7447".into()],
-            send: vec![],
-            receive: vec![],
-            discovery_period_s: 0.1,
-            settled_discovery_period_s: 2.0,
-            settle_s: 10.0,
-            probe_period_s: 0.5,
-            peer_silent_s: 1.5,
-            zenoh_config: None,
+            ..crate::config::example()
         };
         let z = zenoh_config(&cfg, None).unwrap();
         let get = |k: &str| z.get_json(k).unwrap();

@@ -23,7 +23,15 @@ struct Cli {
     /// Markdown file for the table.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The PID planner alone on the base station (no estimator, no CEM): what the hop is
+    /// without the planner's load on the cores.
+    #[arg(long)]
+    pid: bool,
 }
+
+/// The base station's patch for `--pid`.
+const PID: &str = "[launch]\nprocesses = [\"logger\", \"tunnel\", \"mpc_planner\"]\n\n\
+                   [mpc_planner]\ncontroller = \"pid\"\n";
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
@@ -38,15 +46,20 @@ fn main() -> anyhow::Result<()> {
         duration_s: cli.duration,
         clock_offset_s: 7,
         drone_patch: String::new(),
-        base_patch: String::new(),
+        base_patch: if cli.pid { PID.into() } else { String::new() },
         events: Vec::new(),
         prefixes: (
             harness::unique_prefix("bs_drone"),
             harness::unique_prefix("bs_base"),
         ),
     };
+    let planner = if cli.pid {
+        "the PID planner"
+    } else {
+        "the latent planner and estimator"
+    };
     eprintln!(
-        "base_station: a {:.0} s flight split across two network namespaces",
+        "base_station: a {:.0} s flight split across two network namespaces, {planner} on the base station",
         cli.duration
     );
     let run = fly(&plan).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -73,7 +86,7 @@ fn main() -> anyhow::Result<()> {
         )
     };
     let table = [
-        format!("{} ticks, the base station's clock measured {offset:+.4} s from the drone side's (set: -7 s); {missed} missed deadlines\n", ticks.len()),
+        format!("{planner} on the base station; {} ticks; the base station's clock measured {offset:+.4} s from the drone side's (set: -7 s); {missed} missed deadlines\n", ticks.len()),
         "| observation → command, ms | p50 | p99 | max |".into(),
         "|---|---|---|---|".into(),
         row("across the hop (drone side to base station and back)", &total),
@@ -84,10 +97,12 @@ fn main() -> anyhow::Result<()> {
     println!("{table}\n");
     if let Some(out) = &cli.out {
         let text = format!(
-            "# The base station: a flight split across two hosts\n\n`scripts/base_station.sh --duration {:.0}`: the drone side and the base station each in a \
-             network namespace of its own on one machine, joined by a veth pair; the default planner and estimator on the base station.\n\n{table}\n\n\
+            "# The base station: a flight split across two hosts\n\n`scripts/base_station.sh --duration {:.0}{}`: the drone side and the base station \
+             each in a network namespace of its own on one machine, joined by a veth pair (the base station's clock 7 s ahead); {planner} on the base \
+             station. Every tick from the first command on, the start's 10 s of frequent discovery included.\n\n{table}\n\n\
              Logs: `{}` (drone side), `{}` (base station).\n",
             cli.duration,
+            if cli.pid { " --pid" } else { "" },
             run.drone_log.display(),
             run.base_log.display()
         );
