@@ -99,7 +99,7 @@ fn main() -> anyhow::Result<()> {
         let text = format!(
             "# The base station: a flight split across two hosts\n\n`scripts/base_station.sh --duration {:.0}{}`: the drone side and the base station \
              each in a network namespace of its own on one machine, joined by a veth pair (the base station's clock 7 s ahead); {planner} on the base \
-             station. Every tick from the first command on, the start's 10 s of frequent discovery included.\n\n{table}\n\n\
+             station. Every tick from the first command on, the start's seconds of frequent discovery included.\n\n{table}\n\n\
              Logs: `{}` (drone side), `{}` (base station).\n",
             cli.duration,
             if cli.pid { " --pid" } else { "" },
