@@ -46,7 +46,7 @@ wire_struct! {
 wire_struct! {
     /// The following host's best estimate of the leader's clock, published on its own bus
     /// by its tunnel; every process there reads its clock through it.
-    #[type_name("latent_flight::ClockOffset::v1")]
+    #[type_name("latent_flight::ClockOffset::v2")]
     pub message struct ClockOffset {
         /// Common header (on the leader's clock).
         pub header: Header [""],
@@ -58,5 +58,8 @@ wire_struct! {
         pub rtt_ns: u64 ["ns"],
         /// Exchanges completed so far.
         pub exchanges: u64 [""],
+        /// Round trip of the exchange just completed: what the two tunnels add both ways,
+        /// as their own probes see it (no other process on its path).
+        pub last_rtt_ns: u64 ["ns"],
     }
 }

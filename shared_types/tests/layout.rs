@@ -21,7 +21,7 @@ fn expected_layout<T: WireMessage>() -> (usize, usize) {
         "latent_flight::LogLine::v1" => (392, 8),
         "latent_flight::ClockProbe::v1" => (40, 8),
         "latent_flight::ClockReply::v1" => (64, 8),
-        "latent_flight::ClockOffset::v1" => (56, 8),
+        "latent_flight::ClockOffset::v2" => (64, 8),
         other => panic!("no expected layout for {other}"),
     }
 }

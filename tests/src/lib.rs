@@ -29,6 +29,7 @@ pub mod sweep_report;
 pub mod table1;
 pub mod table1_report;
 pub mod two_hosts;
+pub mod wake_latency;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

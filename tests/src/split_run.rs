@@ -41,8 +41,21 @@ pub struct SplitPlan {
     pub base_patch: String,
     /// The network's schedule.
     pub events: Vec<(f64, NetEvent)>,
+    /// The base station's clock probes' period, s (`[tunnel] probe_period_s`; the default
+    /// when `None`): each is a round trip through both tunnels.
+    pub probe_period_s: Option<f64>,
     /// iceoryx2 prefixes of the two sides (each launcher appends its run's id).
     pub prefixes: (String, String),
+}
+
+impl SplitPlan {
+    /// Whether the network is slowed at some point: then the base station meets the drone
+    /// side through the delaying relay from the start, else straight over the veth.
+    pub fn delays(&self) -> bool {
+        self.events
+            .iter()
+            .any(|(_, e)| matches!(e, NetEvent::Delay(_)))
+    }
 }
 
 /// What a split run left.
@@ -99,8 +112,16 @@ fn missions(plan: &SplitPlan) -> Result<(PathBuf, PathBuf), HarnessError> {
         &plan.prefixes.0,
         &drone_dir,
     )?;
+    let port = if plan.delays() {
+        RELAY_PORT
+    } else {
+        TUNNEL_PORT
+    };
+    let probes = plan
+        .probe_period_s
+        .map_or(String::new(), |p| format!("probe_period_s = {p}\n"));
     let base_patch = format!(
-        "{}\n[bus]\nprefix = \"{}\"\n\n[logger]\ndir = {}\n\n[tunnel]\nconnect = [\"tcp/{DRONE_ADDR}:{RELAY_PORT}\"]\n",
+        "{}\n[bus]\nprefix = \"{}\"\n\n[logger]\ndir = {}\n\n[tunnel]\nconnect = [\"tcp/{DRONE_ADDR}:{port}\"]\n{probes}",
         plan.base_patch,
         plan.prefixes.1,
         toml_path(&base_dir)
@@ -146,7 +167,9 @@ fn wait(child: &mut Child, side: &str, timeout: Duration) -> Result<(), HarnessE
 pub fn fly(plan: &SplitPlan) -> Result<SplitRun, HarnessError> {
     let (drone_mission, base_mission) = missions(plan)?;
     let hosts = TwoHosts::create()?;
-    hosts.start_relay()?;
+    if plan.delays() {
+        hosts.start_relay()?;
+    }
     let launcher = plan.bin_dir.join("launch");
     let started = Instant::now();
     let mut drone = launch(
@@ -260,6 +283,10 @@ pub struct TickLatency {
     pub total_ms: f64,
     /// What the network added: the observation's way out plus the command's way back.
     pub hop_ms: f64,
+    /// The observation's way out (drone side's logger to the base station's).
+    pub out_ms: f64,
+    /// The command's way back (base station's logger to the drone side's).
+    pub back_ms: f64,
 }
 
 /// Each planned command's latencies, from the observation it names (both logs).
@@ -289,10 +316,13 @@ pub fn latencies(drone: &SideLog, base: &SideLog) -> Vec<TickLatency> {
             let (seen, out) = (obs_drone.get(&k)?, obs_base.get(&k)?);
             let sent = cmd_base.get(&c.msg.header.step)?;
             let ms = |a: u64, b: u64| (a as f64 - b as f64) * 1e-6;
+            let (out_ms, back_ms) = (ms(*out, *seen), ms(c.log_time_ns, *sent));
             Some(TickLatency {
                 arrived_ns: c.log_time_ns,
                 total_ms: ms(c.log_time_ns, *seen),
-                hop_ms: ms(*out, *seen) + ms(c.log_time_ns, *sent),
+                hop_ms: out_ms + back_ms,
+                out_ms,
+                back_ms,
             })
         })
         .collect()

@@ -5,7 +5,8 @@
 //! This kernel has no `netem` qdisc (`tc qdisc add ... netem` answers "Specified qdisc kind
 //! is unknown"), so the delay is a relay in the drone side's namespace: the base station's
 //! tunnel connects to it, and it forwards each direction's bytes to the drone side's tunnel
-//! `delay` later. The cut is the veth itself going down.
+//! `delay` later (a run that slows the network goes through it from the start; one that
+//! does not goes straight over the veth). The cut is the veth itself going down.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -178,6 +179,10 @@ fn relay_accept(listener: &TcpListener, delay: &Arc<AtomicU64>, stop: &Arc<Atomi
                 let to: SocketAddr = (std::net::Ipv4Addr::new(10, 77, 0, 1), TUNNEL_PORT).into();
                 if let Ok(drone) = TcpStream::connect(to) {
                     let _ = base.set_nonblocking(false);
+                    // Nagle's wait for an ack (the peer delays it up to 40 ms) is no delay
+                    // asked for: every chunk is written when it is due.
+                    let _ = base.set_nodelay(true);
+                    let _ = drone.set_nodelay(true);
                     for (from, into) in [(&base, &drone), (&drone, &base)] {
                         if let (Ok(f), Ok(i)) = (from.try_clone(), into.try_clone()) {
                             let (d, s) = (delay.clone(), stop.clone());

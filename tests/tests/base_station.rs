@@ -36,6 +36,7 @@ fn plan(dir: &TempDir) -> SplitPlan {
             (DELAY_AT_S, NetEvent::Delay(Duration::from_millis(50))),
         ],
         prefixes: (unique_prefix("split_drone"), unique_prefix("split_base")),
+        probe_period_s: None,
     }
 }
 

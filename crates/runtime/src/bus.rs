@@ -266,6 +266,10 @@ impl Bus {
         self.config.global.prefix.to_string()
     }
 
+    pub(crate) fn config(&self) -> &Config {
+        &self.config
+    }
+
     pub(crate) fn node(&self) -> &Node<ipc::Service> {
         &self.node
     }

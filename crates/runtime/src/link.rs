@@ -5,17 +5,9 @@ use iceoryx2::config::Config;
 use iceoryx2::prelude::*;
 use shared_types::TopicInfo;
 
-use crate::bus::{iceoryx2_config, Bus, BusConfig};
+use crate::bus::Bus;
 use crate::error::{ipc, BusError};
 use crate::event_loop::Listener;
-
-/// The iceoryx2 config of `cfg`'s bus with the topics' settings as its defaults (the mirrors
-/// of the other host's services are created with those).
-pub fn link_config(cfg: &BusConfig) -> Result<Config, BusError> {
-    let mut config = iceoryx2_config(cfg)?;
-    crate::ports::topic_defaults(&mut config);
-    Ok(config)
-}
 
 /// A node for the link itself on `config`, named `name`, iceoryx2's signal handling off (as
 /// every node of ours, see [`Bus::open`]). A node of its own: the link relays no sample its
@@ -36,6 +28,14 @@ pub fn link_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, BusE
 }
 
 impl Bus {
+    /// This bus's iceoryx2 config with the topics' settings as its defaults (the mirrors of
+    /// the other host's services are created with those).
+    pub fn link_config(&self) -> Config {
+        let mut config = self.config().clone();
+        crate::ports::topic_defaults(&mut config);
+        config
+    }
+
     /// A listener woken whenever a message is sent on `topic`, which reads none (the link
     /// wakes on what leaves the host, which its bridge reads).
     pub fn topic_listener(&self, topic: &'static TopicInfo) -> Result<Listener, BusError> {

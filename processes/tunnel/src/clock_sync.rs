@@ -76,7 +76,7 @@ impl OffsetEstimator {
         self.estimate().unwrap_or_default()
     }
 
-    /// The estimate, once an exchange completed.
+    /// The estimate, once an exchange completed (`last_rtt_ns` is the newest exchange's).
     pub fn estimate(&self) -> Option<ClockOffset> {
         let best = self.recent.iter().min_by_key(|x| x.rtt_ns)?;
         Some(ClockOffset {
@@ -84,6 +84,7 @@ impl OffsetEstimator {
             wall_offset_ns: best.wall_offset_ns,
             rtt_ns: best.rtt_ns,
             exchanges: self.exchanges,
+            last_rtt_ns: self.recent.back().map_or(0, |x| x.rtt_ns),
             ..Default::default()
         })
     }
@@ -142,6 +143,8 @@ mod tests {
         // A slower one after it leaves the estimate alone.
         let after = est.add(simulate(3_000, offset, 5_000_000, 0, 100_000));
         assert_eq!(after.rtt_ns, fast.rtt_ns);
+        // ...while saying what the newest took.
+        assert_eq!(after.last_rtt_ns, 5_100_000);
         // ...until the fast one leaves the window.
         for i in 0..WINDOW as u64 {
             est.add(simulate(4_000 + i, offset, 1_000_000, 0, 1_000_000));

@@ -25,16 +25,19 @@ pub struct TunnelConfig {
     pub send: Vec<String>,
     /// Topics this host takes from the other side.
     pub receive: Vec<String>,
-    /// How often the tunnel looks for services appearing and going, on both sides, for
-    /// `settle_s` after its start and after the other side came or went...
+    /// How often the tunnel asks whether anything changed: the other side's offers (also
+    /// asked at every wake), the crossing topics not seen on this host yet. Cheap; a change
+    /// brings a look for services appearing and going (see `tunnel::discovery`).
     #[serde_inline_default(0.1)]
-    pub discovery_period_s: f64,
-    /// ...and how often after that (a look holds up the samples behind it).
-    #[serde_inline_default(2.0)]
-    pub settled_discovery_period_s: f64,
-    /// How long things take to settle.
-    #[serde_inline_default(10.0)]
-    pub settle_s: f64,
+    pub check_period_s: f64,
+    /// After a change, one more look this much later (a service's first port can come a
+    /// moment after the service).
+    #[serde_inline_default(1.0)]
+    pub recheck_s: f64,
+    /// A look regardless, this often, in case a change went unseen (a look holds up the
+    /// samples behind it).
+    #[serde_inline_default(30.0)]
+    pub full_discovery_period_s: f64,
     /// How often a following host probes the leader's clock.
     #[serde_inline_default(0.5)]
     pub probe_period_s: f64,
@@ -107,12 +110,9 @@ impl TunnelConfig {
             }
         }
         for (key, v) in [
-            ("discovery_period_s", self.discovery_period_s),
-            (
-                "settled_discovery_period_s",
-                self.settled_discovery_period_s,
-            ),
-            ("settle_s", self.settle_s),
+            ("check_period_s", self.check_period_s),
+            ("recheck_s", self.recheck_s),
+            ("full_discovery_period_s", self.full_discovery_period_s),
             ("probe_period_s", self.probe_period_s),
             ("peer_silent_s", self.peer_silent_s),
         ] {
@@ -158,9 +158,9 @@ pub(crate) fn example() -> TunnelConfig {
         connect: vec![],
         send: vec![],
         receive: vec![],
-        discovery_period_s: 0.1,
-        settled_discovery_period_s: 2.0,
-        settle_s: 10.0,
+        check_period_s: 0.1,
+        recheck_s: 1.0,
+        full_discovery_period_s: 30.0,
         probe_period_s: 0.5,
         peer_silent_s: 1.5,
         zenoh_config: None,

@@ -11,6 +11,8 @@ pub mod clock_role;
 pub mod clock_sync;
 pub mod config;
 pub mod discovery;
+pub mod local_services;
 pub mod peer;
 pub mod run;
+pub mod shared_carrier;
 pub mod zenoh_config;

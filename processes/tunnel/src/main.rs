@@ -27,8 +27,7 @@ fn main() -> ExitCode {
         let crossing = cfg.crossing(follows).map_err(invalid)?;
         let file = cfg.zenoh_config.as_ref().map(|p| ctx.mission.resolve(p));
         let zenoh = tunnel::zenoh_config::zenoh_config(&cfg, file.as_deref())?;
-        let (_, bus_cfg) = cli.process.load()?;
-        let link = tunnel::run::open_link(&cfg, zenoh, &bus_cfg, crossing.clone())?;
+        let link = tunnel::run::open_link(&cfg, zenoh, &ctx.bus, crossing.clone())?;
         tunnel::run::run(&cfg, &ctx, link, &crossing, follows)
     })
 }

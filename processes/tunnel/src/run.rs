@@ -1,7 +1,8 @@
 //! The tunnel's loop: one thread, woken by the other side's data (the carrier is reactive),
 //! by what this host sends (a listener on each outgoing topic) and by the clock handshake;
 //! every wake moves what is pending both ways at once, so no message waits for a poll.
-//! Probes, and discovery (services appearing and going on either side), run on an interval.
+//! Probes run on an interval; discovery (services appearing and going on either side) runs
+//! when something changed ([`crate::discovery`]).
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -12,28 +13,31 @@ use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
 use iceoryx2_link::Link;
 use iceoryx2_link_tunnel::Tunnel;
 use runtime::event_loop::SHUTDOWN_POLL;
-use runtime::{host_monotonic_ns, BusConfig, HealthReporter, LoopStats, ProcessContext};
+use runtime::{host_monotonic_ns, Bus, HealthReporter, LoopStats, ProcessContext};
 use shared_types::ProcessState;
 
 use crate::clock_role::{ClockRole, Inbound};
 use crate::config::{Crossing, TunnelConfig};
 use crate::discovery::Discovery;
+use crate::local_services::LocalServices;
 use crate::peer::{Peer, PeerChange, PeerWatch};
+use crate::shared_carrier::{OfferWatch, SharedCarrier};
 
 /// The link over Zenoh.
-pub type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
+pub type ZenohLink = Link<ipc::Service, Tunnel<SharedCarrier>>;
 
 /// After this long without the other side the tunnel says so, once, with what to check.
 const MISSING_AFTER: Duration = Duration::from_secs(5);
 
-/// Opens the link: its node, the Zenoh session, the allow-list.
+/// Opens the link: its node, the Zenoh session, the allow-list; and a watch on the other
+/// side's offers.
 pub fn open_link(
     cfg: &TunnelConfig,
     zenoh: zenoh::Config,
-    bus: &BusConfig,
+    bus: &Bus,
     crossing: Crossing,
-) -> anyhow::Result<ZenohLink> {
-    let config = runtime::link::link_config(bus)?;
+) -> anyhow::Result<(ZenohLink, OfferWatch)> {
+    let config = bus.link_config();
     let node = runtime::link::link_node(&config, "tunnel.link")?;
     let carrier = ZenohCarrier::create(zenoh).map_err(|e| {
         anyhow!(
@@ -43,8 +47,11 @@ pub fn open_link(
             cfg.connect
         )
     })?;
-    Ok(Link::new(node, Tunnel::new(carrier, &config))
-        .with_filter(move |name| crossing.admits(name.as_str())))
+    let carrier = SharedCarrier::new(carrier);
+    let offers = carrier.watch();
+    let link = Link::new(node, Tunnel::new(carrier, &config))
+        .with_filter(move |name| crossing.admits(name.as_str()));
+    Ok((link, offers))
 }
 
 fn say(change: PeerChange, cfg: &TunnelConfig) {
@@ -70,14 +77,16 @@ struct Turns<'a> {
     link: ZenohLink,
     clock: ClockRole,
     peer: PeerWatch,
+    offers: OfferWatch,
+    locals: LocalServices,
     discovery: Discovery,
     health: HealthReporter,
     stats: LoopStats,
 }
 
 impl Turns<'_> {
-    /// One wake: what is pending moves both ways, the handshake answers, and on a tick the
-    /// probes and (when due) discovery run.
+    /// One wake: what is pending moves both ways, the handshake answers, on a tick the
+    /// probes run, and a look for services runs when something changed.
     fn turn(&mut self, inbound: &Inbound, ticked: bool) -> anyhow::Result<()> {
         let started = Instant::now();
         // In first (a probe, a reply), then the handshake's answer out with the rest.
@@ -98,7 +107,10 @@ impl Turns<'_> {
         propagate(&mut self.link);
         // Timed apart from discovery: the loop's time is what a sample waits.
         self.stats.record(started.elapsed());
-        if ticked && self.discovery.due(now) {
+        if self.offers.moved() || (ticked && self.locals.appeared()) {
+            self.discovery.changed(now);
+        }
+        if self.discovery.due(now) {
             let t = Instant::now();
             if let Err(e) = self.link.discover() {
                 tracing::warn!("discovery: {e}");
@@ -118,7 +130,7 @@ impl Turns<'_> {
         say(change, self.cfg);
         if change == PeerChange::Arrived {
             // Its services may be new (a restarted side): look for them now.
-            self.discovery.hurry(now);
+            self.discovery.changed(now);
         }
     }
 
@@ -147,7 +159,7 @@ impl Turns<'_> {
 pub fn run(
     cfg: &TunnelConfig,
     ctx: &ProcessContext,
-    mut link: ZenohLink,
+    (mut link, offers): (ZenohLink, OfferWatch),
     crossing: &Crossing,
     follows: bool,
 ) -> anyhow::Result<ExitCode> {
@@ -170,11 +182,15 @@ pub fn run(
             secs_ns(cfg.peer_silent_s),
             MISSING_AFTER.as_nanos() as u64,
         ),
+        offers,
+        locals: LocalServices::new(
+            &ctx.bus.link_config(),
+            crossing.send.iter().chain(&crossing.receive),
+        )?,
         discovery: Discovery::new(
             now,
-            secs_ns(cfg.discovery_period_s),
-            secs_ns(cfg.settled_discovery_period_s),
-            secs_ns(cfg.settle_s),
+            secs_ns(cfg.recheck_s),
+            secs_ns(cfg.full_discovery_period_s),
         ),
         health: HealthReporter::new(&ctx.bus, "tunnel")?,
         stats: LoopStats::default(),
@@ -201,7 +217,7 @@ pub fn run(
         .map(|l| waitset.attach_notification(l))
         .collect::<Result<Vec<_>, _>>()
         .context("attaching an outgoing topic")?;
-    let tick = Duration::from_secs_f64(cfg.discovery_period_s.min(cfg.probe_period_s));
+    let tick = Duration::from_secs_f64(cfg.check_period_s.min(cfg.probe_period_s));
     let interval = waitset
         .attach_interval(tick)
         .context("attaching the tunnel's interval")?;
