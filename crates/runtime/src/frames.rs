@@ -45,7 +45,7 @@ fn open(
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(|e| service_err(ipc(e)))?;
-    let events = crate::ports::event_service(bus, &name, CAMERA_FRAMES)?;
+    let events = crate::ports::event_service(bus.node(), &name, CAMERA_FRAMES)?;
     Ok((data, events))
 }
 

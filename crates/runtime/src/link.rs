@@ -2,6 +2,7 @@
 //! its own node and the mirrors it creates use, and a wake-up on a topic without reading it.
 
 use iceoryx2::config::Config;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use shared_types::TopicInfo;
 
@@ -27,6 +28,27 @@ pub fn link_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, BusE
         })
 }
 
+/// A notifier that wakes the subscribers of `topic` on `node` (the link's own: the link
+/// relays no notification its own node sent, so this one wakes this host's subscribers
+/// only).
+pub fn topic_notifier(
+    node: &Node<ipc::Service>,
+    topic: &'static TopicInfo,
+) -> Result<Notifier<ipc::Service>, BusError> {
+    let service_name = ServiceName::new(topic.name).map_err(|e| BusError::Service {
+        topic: topic.name,
+        source: ipc(e),
+    })?;
+    crate::ports::event_service(node, &service_name, topic.name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| BusError::Port {
+            topic: topic.name,
+            port: "notifier",
+            source: ipc(e),
+        })
+}
+
 impl Bus {
     /// This bus's iceoryx2 config with the topics' settings as its defaults (the mirrors of
     /// the other host's services are created with those).
@@ -43,7 +65,7 @@ impl Bus {
             topic: topic.name,
             source: ipc(e),
         })?;
-        let events = crate::ports::event_service(self, &service_name, topic.name)?;
+        let events = crate::ports::event_service(self.node(), &service_name, topic.name)?;
         events
             .listener_builder()
             .create()

@@ -36,19 +36,18 @@ pub(crate) fn open_services<T: WireMessage>(
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(|e| service_err(ipc(e)))?;
-    let events = event_service(bus, &service_name, name)?;
+    let events = event_service(bus.node(), &service_name, name)?;
     Ok((data, events))
 }
 
 /// The event service that wakes the subscribers of the data service `name` (the same
 /// settings in every role).
 pub(crate) fn event_service(
-    bus: &Bus,
+    node: &Node<ipc::Service>,
     service_name: &ServiceName,
     name: &'static str,
 ) -> Result<EventService, BusError> {
-    bus.node()
-        .service_builder(service_name)
+    node.service_builder(service_name)
         .event()
         .max_notifiers(MAX_PUBLISHERS)
         .max_listeners(MAX_SUBSCRIBERS)

@@ -124,6 +124,11 @@ impl TunnelConfig {
     }
 }
 
+/// Whether `t` is one of the clock handshake's topics (the tunnel's own).
+pub fn is_clock_topic(t: &TopicInfo) -> bool {
+    [&CLOCK_PROBE.info, &CLOCK_REPLY.info, &CLOCK_OFFSET.info].contains(&t)
+}
+
 /// Whether `e` reads as `<protocol>/<address>` with a port.
 fn is_endpoint(e: &str) -> bool {
     e.split_once('/').is_some_and(|(proto, addr)| {
@@ -139,7 +144,7 @@ fn resolve(key: &str, names: &[String]) -> Result<Vec<&'static TopicInfo>, (Stri
             let why = format!("{n:?} is no topic; the topics are {}", known.join(", "));
             return Err((key.into(), why));
         };
-        if [&CLOCK_PROBE.info, &CLOCK_REPLY.info, &CLOCK_OFFSET.info].contains(&t) {
+        if is_clock_topic(t) {
             let why = format!("{n:?} is the tunnel's own: it carries the clock itself");
             return Err((key.into(), why));
         }

@@ -7,6 +7,7 @@
 //! - The clock: the drone side leads, the base station follows ([`clock_role`]).
 #![warn(missing_docs)]
 
+pub mod arrivals;
 pub mod clock_role;
 pub mod clock_sync;
 pub mod config;

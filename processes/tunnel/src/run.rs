@@ -16,6 +16,7 @@ use runtime::event_loop::SHUTDOWN_POLL;
 use runtime::{host_monotonic_ns, Bus, HealthReporter, LoopStats, ProcessContext};
 use shared_types::ProcessState;
 
+use crate::arrivals::Arrivals;
 use crate::clock_role::{ClockRole, Inbound};
 use crate::config::{Crossing, TunnelConfig};
 use crate::discovery::Discovery;
@@ -79,6 +80,7 @@ struct Turns<'a> {
     peer: PeerWatch,
     offers: OfferWatch,
     locals: LocalServices,
+    arrivals: Arrivals,
     discovery: Discovery,
     health: HealthReporter,
     stats: LoopStats,
@@ -105,6 +107,7 @@ impl Turns<'_> {
             }
         }
         propagate(&mut self.link);
+        self.arrivals.wake()?;
         // Timed apart from discovery: the loop's time is what a sample waits.
         self.stats.record(started.elapsed());
         if self.offers.moved() || (ticked && self.locals.appeared()) {
@@ -146,6 +149,10 @@ impl Turns<'_> {
             );
         }
         tracing::info!(
+            notified = self.arrivals.notified,
+            "woke this host's subscribers after their samples came"
+        );
+        tracing::info!(
             looks = self.discovery.runs,
             longest_ms = self.discovery.max_ns as f64 * 1e-6,
             mean_ms = self.discovery.total_ns as f64 * 1e-6 / self.discovery.runs.max(1) as f64,
@@ -172,6 +179,14 @@ pub fn run(
         .map(|t| ctx.bus.topic_listener(t))
         .collect::<Result<Vec<_>, _>>()?;
     let (clock, inbound) = ClockRole::open(&ctx.bus, follows, secs_ns(cfg.probe_period_s))?;
+    // The clock's replies and probes are read here after each turn: no one else waits on them.
+    let received: Vec<_> = crossing
+        .receive
+        .iter()
+        .copied()
+        .filter(|t| !crate::config::is_clock_topic(t))
+        .collect();
+    let arrivals = Arrivals::open(&ctx.bus, link.node(), &received)?;
     let now = host_monotonic_ns();
     let mut turns = Turns {
         cfg,
@@ -183,6 +198,7 @@ pub fn run(
             MISSING_AFTER.as_nanos() as u64,
         ),
         offers,
+        arrivals,
         locals: LocalServices::new(
             &ctx.bus.link_config(),
             crossing.send.iter().chain(&crossing.receive),
