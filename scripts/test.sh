@@ -12,7 +12,12 @@ if ! cargo nextest --version >/dev/null 2>&1; then
     exit 2
 fi
 
+# Each phase says when it starts (s since this script's start), so a slow CI run shows where.
+phase() { echo "test.sh: ${SECONDS}s: $*"; }
+
+phase fmt
 cargo fmt --all -- --check
+phase clippy
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 # The webcam source is behind a feature (no camera here): it must still build and lint.
 cargo clippy -p camera_tracker --features v4l2 --quiet -- -D warnings
@@ -22,7 +27,11 @@ cargo clippy --manifest-path fuzz/Cargo.toml --target-dir target --quiet -- -D w
 # client against the logger built with it) after the rest; the workspace's logger is built
 # again without it last, so the other tests' binaries stay the default build.
 cargo clippy -p logger --features live --all-targets --quiet -- -D warnings
+phase build
 cargo build --workspace --bins --quiet
+phase tests
 cargo nextest run --workspace "$@"
+phase "the live view's test"
 cargo nextest run -p logger --features live --test live --no-tests pass "$@"
 cargo build -p logger --quiet
+phase done
