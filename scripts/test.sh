@@ -28,7 +28,10 @@ cargo clippy --manifest-path fuzz/Cargo.toml --target-dir target --quiet -- -D w
 # again without it last, so the other tests' binaries stay the default build.
 cargo clippy -p logger --features live --all-targets --quiet -- -D warnings
 phase build
-cargo build --workspace --bins --quiet
+# The binaries and the tests in one build: a dev-dependency's features (the logger's
+# WebSocket client) reach dependencies the binaries share (Zenoh's), and built apart the
+# tests would compile those again.
+cargo build --workspace --bins --tests --quiet
 phase tests
 cargo nextest run --workspace "$@"
 phase "the live view's test"
