@@ -11,6 +11,7 @@ cd "$root"
 config=config/default.toml
 echo "soak.sh: building (cargo build --release)..." >&2
 cargo build --release --workspace --bins --quiet
-scripts/ensure_model.sh "$root/models/latent.safetensors" "$config" target/release
+# The mission's model (collected and trained on first use, as a first run does).
+target/release/launch model --config "$config" >/dev/null
 rm -rf target/soak
 target/release/soak --config "$config" --work-dir target/soak --out results/soak.md "$@"
