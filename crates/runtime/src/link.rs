@@ -28,6 +28,18 @@ pub fn link_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, BusE
         })
 }
 
+/// The event service of `topic` (what wakes its subscribers), on `node`.
+fn topic_events(
+    node: &Node<ipc::Service>,
+    topic: &'static TopicInfo,
+) -> Result<crate::ports::EventService, BusError> {
+    let service_name = ServiceName::new(topic.name).map_err(|e| BusError::Service {
+        topic: topic.name,
+        source: ipc(e),
+    })?;
+    crate::ports::event_service(node, &service_name, topic.name)
+}
+
 /// A notifier that wakes the subscribers of `topic` on `node` (the link's own: the link
 /// relays no notification its own node sent, so this one wakes this host's subscribers
 /// only).
@@ -35,11 +47,7 @@ pub fn topic_notifier(
     node: &Node<ipc::Service>,
     topic: &'static TopicInfo,
 ) -> Result<Notifier<ipc::Service>, BusError> {
-    let service_name = ServiceName::new(topic.name).map_err(|e| BusError::Service {
-        topic: topic.name,
-        source: ipc(e),
-    })?;
-    crate::ports::event_service(node, &service_name, topic.name)?
+    topic_events(node, topic)?
         .notifier_builder()
         .create()
         .map_err(|e| BusError::Port {
@@ -61,12 +69,7 @@ impl Bus {
     /// A listener woken whenever a message is sent on `topic`, which reads none (the link
     /// wakes on what leaves the host, which its bridge reads).
     pub fn topic_listener(&self, topic: &'static TopicInfo) -> Result<Listener, BusError> {
-        let service_name = ServiceName::new(topic.name).map_err(|e| BusError::Service {
-            topic: topic.name,
-            source: ipc(e),
-        })?;
-        let events = crate::ports::event_service(self.node(), &service_name, topic.name)?;
-        events
+        topic_events(self.node(), topic)?
             .listener_builder()
             .create()
             .map_err(|e| BusError::Port {

@@ -50,9 +50,4 @@ impl LocalServices {
         });
         self.missing.len() < before
     }
-
-    /// The topics not seen yet.
-    pub fn missing(&self) -> impl Iterator<Item = &'static TopicInfo> + '_ {
-        self.missing.iter().map(|(t, _)| *t)
-    }
 }
