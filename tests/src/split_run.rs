@@ -281,12 +281,17 @@ pub struct TickLatency {
     pub arrived_ns: u64,
     /// From the observation it was planned from to its arrival on the drone side.
     pub total_ms: f64,
-    /// What the network added: the observation's way out plus the command's way back.
-    pub hop_ms: f64,
     /// The observation's way out (drone side's logger to the base station's).
     pub out_ms: f64,
     /// The command's way back (base station's logger to the drone side's).
     pub back_ms: f64,
+}
+
+impl TickLatency {
+    /// What the network added: the observation's way out plus the command's way back.
+    pub fn hop_ms(&self) -> f64 {
+        self.out_ms + self.back_ms
+    }
 }
 
 /// Each planned command's latencies, from the observation it names (both logs).
@@ -320,7 +325,6 @@ pub fn latencies(drone: &SideLog, base: &SideLog) -> Vec<TickLatency> {
             Some(TickLatency {
                 arrived_ns: c.log_time_ns,
                 total_ms: ms(c.log_time_ns, *seen),
-                hop_ms: out_ms + back_ms,
                 out_ms,
                 back_ms,
             })

@@ -69,9 +69,9 @@ fn a_flight_split_across_two_hosts_holds_its_period_through_a_cut_and_a_slow_net
     let ticks = latencies(&drone, &base);
     let before: Vec<_> = ticks.iter().filter(|t| t.arrived_ns < cut_wall).collect();
     assert!(before.len() > 20, "{} ticks before the cut", before.len());
-    let hop: Vec<f64> = before.iter().map(|t| t.hop_ms).collect();
+    let hop: Vec<f64> = before.iter().map(|t| t.hop_ms()).collect();
     let total: Vec<f64> = before.iter().map(|t| t.total_ms).collect();
-    let local: Vec<f64> = before.iter().map(|t| t.total_ms - t.hop_ms).collect();
+    let local: Vec<f64> = before.iter().map(|t| t.total_ms - t.hop_ms()).collect();
     let q = |v: &[f64]| (quantile(v, 0.5), quantile(v, 0.99));
     eprintln!(
         "obs → command: with the hop p50/p99 {:.1}/{:.1} ms, without it {:.1}/{:.1} ms; the hop {:.2}/{:.2} ms",
@@ -135,7 +135,7 @@ fn a_flight_split_across_two_hosts_holds_its_period_through_a_cut_and_a_slow_net
     let slow: Vec<f64> = ticks
         .iter()
         .filter(|t| t.arrived_ns > delay_wall + 1_000_000_000)
-        .map(|t| t.hop_ms)
+        .map(|t| t.hop_ms())
         .collect();
     assert!(slow.len() > 10, "{} ticks with the delay", slow.len());
     assert!(

@@ -187,6 +187,10 @@ pub fn run(
         .filter(|t| !crate::config::is_clock_topic(t))
         .collect();
     let arrivals = Arrivals::open(&ctx.bus, link.node(), &received)?;
+    let locals = LocalServices::new(
+        link.node().config(),
+        crossing.send.iter().chain(&crossing.receive),
+    )?;
     let now = host_monotonic_ns();
     let mut turns = Turns {
         cfg,
@@ -199,10 +203,7 @@ pub fn run(
         ),
         offers,
         arrivals,
-        locals: LocalServices::new(
-            &ctx.bus.link_config(),
-            crossing.send.iter().chain(&crossing.receive),
-        )?,
+        locals,
         discovery: Discovery::new(
             now,
             secs_ns(cfg.recheck_s),

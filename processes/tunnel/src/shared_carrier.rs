@@ -22,7 +22,7 @@ impl SharedCarrier {
     /// A watch on the other side's offers.
     pub fn watch(&self) -> OfferWatch {
         OfferWatch {
-            carrier: Arc::clone(&self.0),
+            carrier: Self(Arc::clone(&self.0)),
             seen: None,
         }
     }
@@ -67,7 +67,7 @@ impl Reactive for SharedCarrier {
 
 /// Whether the other side's offers changed since the last ask.
 pub struct OfferWatch {
-    carrier: Arc<Mutex<ZenohCarrier>>,
+    carrier: SharedCarrier,
     seen: Option<Generation>,
 }
 
@@ -75,11 +75,7 @@ impl OfferWatch {
     /// Whether the offers moved since the last call (the first call: whether there is a
     /// generation at all). An untracked carrier always counts as moved.
     pub fn moved(&mut self) -> bool {
-        let now = self
-            .carrier
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .generation();
+        let now = self.carrier.generation();
         let moved = !self.seen.is_some_and(|seen| now.unchanged_since(seen));
         self.seen = Some(now);
         moved

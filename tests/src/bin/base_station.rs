@@ -112,7 +112,8 @@ fn main() -> anyhow::Result<()> {
         );
         std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
     }
-    let (total, hop): (Vec<f64>, Vec<f64>) = m.ticks.iter().map(|t| (t.total_ms, t.hop_ms)).unzip();
+    let (total, hop): (Vec<f64>, Vec<f64>) =
+        m.ticks.iter().map(|t| (t.total_ms, t.hop_ms())).unzip();
     println!(
         "BENCH base_station p50_ms={:.2} p99_ms={:.2} hop_p99_ms={:.2} missed={}",
         quantile(&total, 0.5),
@@ -162,8 +163,8 @@ fn table(m: &Measured, planner: &str) -> String {
         "| ms | p50 | p99 | max |".into(),
         "|---|---|---|---|".into(),
         row("observation → command across the hop (drone side to base station and back)", &col(|t| t.total_ms)),
-        row("… without the hop (the tick's wait and the planning)", &col(|t| t.total_ms - t.hop_ms)),
-        row("the hop (the observation's way out, the command's way back)", &col(|t| t.hop_ms)),
+        row("… without the hop (the tick's wait and the planning)", &col(|t| t.total_ms - t.hop_ms())),
+        row("the hop (the observation's way out, the command's way back)", &col(|t| t.hop_ms())),
         row("… the observation's way out", &col(|t| t.out_ms)),
         row("… the command's way back", &col(|t| t.back_ms)),
         row(&format!("the tunnels' round trip ({} clock probes)", m.rtt.len()), &m.rtt),
